@@ -1,0 +1,61 @@
+"""Command lines ``cadon-viz`` and ``cadon-label``: thin, one function per command.
+
+Each command function lives in the ``commands`` module of its stage and keeps
+heavy imports (torch, open3d, pybullet, viser) inside its body, so ``--help``
+stays fast.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import tyro
+
+# name -> "module:function"; nested groups (``cadon-viz eval ...``) are dicts.
+COMMANDS: dict[str, Any] = {
+    "check": "cadon_viz.data.commands:check",
+    "reconstruct": "cadon_viz.recon.commands:reconstruct",
+}
+
+LABEL_COMMANDS: dict[str, Any] = {}
+
+
+def _resolve(spec: str) -> Callable[..., Any]:
+    module, _, name = spec.partition(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def _run(table: dict[str, Any], prog: str, args: Sequence[str] | None) -> Any:
+    args = list(sys.argv[1:] if args is None else args)
+    groups = {k: v for k, v in table.items() if isinstance(v, dict)}
+    if args and args[0] in groups:
+        return _run(groups[args[0]], f"{prog} {args[0]}", args[1:])
+    leaves = {k: _resolve(v) for k, v in table.items() if isinstance(v, str)}
+    description = None
+    if groups:
+        description = "Command groups: " + ", ".join(
+            f"{prog} {g} {{{','.join(sub)}}}" for g, sub in groups.items()
+        )
+    result = tyro.extras.subcommand_cli_from_dict(
+        leaves, prog=prog, description=description, args=args
+    )
+    if isinstance(result, int):
+        sys.exit(result)
+    return result
+
+
+def main(args: Sequence[str] | None = None) -> Any:
+    """Entry point of ``cadon-viz``."""
+    return _run(COMMANDS, "cadon-viz", args)
+
+
+def label_main(args: Sequence[str] | None = None) -> Any:
+    """Entry point of ``cadon-label``."""
+    return _run(LABEL_COMMANDS, "cadon-label", args)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1 @@
+"""TSDF reconstruction of scenes."""

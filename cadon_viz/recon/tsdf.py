@@ -1,0 +1,144 @@
+"""TSDF fusion of a scene's RGB-D frames into a coloured triangle mesh.
+
+Uses open3d's tensor ``VoxelBlockGrid``; the legacy ``ScalableTSDFVolume``
+returns empty meshes in open3d 0.20.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Iterable
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from cadon_viz.data import layout
+from cadon_viz.data.errors import DatasetError
+from cadon_viz.data.scene import Frame, Scene
+from cadon_viz.geometry import invert_transform
+
+
+@dataclass(frozen=True)
+class TSDFConfig:
+    """TSDF fusion settings.
+
+    Attributes:
+        voxel_size: Voxel edge in metres.
+        trunc_voxels: Truncation distance in voxels.
+        depth_max: Depth beyond this (metres) is ignored.
+        block_count: Voxel blocks to preallocate (grows if needed).
+        masked: Fuse only pixels inside the object mask (cleaner object meshes).
+    """
+
+    voxel_size: float = 0.004
+    trunc_voxels: float = 4.0
+    depth_max: float = 3.0
+    block_count: int = 20_000
+    masked: bool = False
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """A triangle mesh as plain arrays."""
+
+    vertices: np.ndarray  # (V, 3) float64 metres, world frame
+    triangles: np.ndarray  # (F, 3) int
+    colors: np.ndarray  # (V, 3) float in [0, 1]
+
+
+def fuse(frames: Iterable[Frame], config: TSDFConfig = TSDFConfig()) -> Mesh:
+    """Fuses RGB-D frames (world poses and intrinsics from each frame) into a mesh."""
+    import open3d as o3d
+    import open3d.core as o3c
+
+    device = o3c.Device("CPU:0")
+    grid = o3d.t.geometry.VoxelBlockGrid(
+        attr_names=("tsdf", "weight", "color"),
+        attr_dtypes=(o3c.float32, o3c.float32, o3c.float32),
+        attr_channels=((1), (1), (3)),
+        voxel_size=config.voxel_size,
+        block_resolution=8,
+        block_count=config.block_count,
+        device=device,
+    )
+    trunc = config.trunc_voxels * config.voxel_size
+    fused = 0
+    for frame in frames:
+        depth_m = np.array(frame.depth())
+        if config.masked:
+            depth_m[~frame.mask()] = 0.0
+        depth_mm = np.round(depth_m * layout.DEPTH_SCALE).astype(np.uint16)
+        depth = o3d.t.geometry.Image(o3c.Tensor(depth_mm)).to(device)
+        color = o3d.t.geometry.Image(o3c.Tensor(np.ascontiguousarray(frame.rgb()))).to(device)
+        intrinsic = o3c.Tensor(np.asarray(frame.K, dtype=np.float64))
+        extrinsic = o3c.Tensor(invert_transform(np.asarray(frame.T_world_camera, np.float64)))
+        blocks = grid.compute_unique_block_coordinates(
+            depth, intrinsic, extrinsic, layout.DEPTH_SCALE, config.depth_max, trunc_voxel_multiplier=config.trunc_voxels
+        )
+        grid.integrate(
+            blocks, depth, color, intrinsic, intrinsic, extrinsic,
+            layout.DEPTH_SCALE, config.depth_max, trunc_voxel_multiplier=config.trunc_voxels,
+        )
+        fused += 1
+    if fused == 0:
+        raise ValueError("no frames to fuse")
+    mesh = grid.extract_triangle_mesh().to_legacy()
+    colors = np.asarray(mesh.vertex_colors)
+    vertices = np.asarray(mesh.vertices)
+    if colors.shape[0] != vertices.shape[0]:
+        colors = np.full_like(vertices, 0.7)
+    return Mesh(vertices, np.asarray(mesh.triangles), np.clip(colors, 0.0, 1.0))
+
+
+def write_ply(path: Path, mesh: Mesh) -> None:
+    """Writes a coloured binary PLY through a temporary file and a rename."""
+    import open3d as o3d
+
+    legacy = o3d.geometry.TriangleMesh(
+        o3d.utility.Vector3dVector(mesh.vertices), o3d.utility.Vector3iVector(mesh.triangles)
+    )
+    legacy.vertex_colors = o3d.utility.Vector3dVector(mesh.colors)
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".ply")
+    os.close(fd)
+    try:
+        if not o3d.io.write_triangle_mesh(tmp, legacy, write_ascii=False):
+            raise OSError(f"{path}: open3d could not write the mesh")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def read_ply(path: Path) -> Mesh:
+    import open3d as o3d
+
+    if not Path(path).is_file():
+        raise DatasetError(path, "mesh file is missing")
+    legacy = o3d.io.read_triangle_mesh(str(path))
+    vertices = np.asarray(legacy.vertices)
+    if vertices.size == 0:
+        raise DatasetError(path, "mesh is empty or unreadable")
+    colors = np.asarray(legacy.vertex_colors)
+    if colors.shape != vertices.shape:
+        colors = np.full_like(vertices, 0.7)
+    return Mesh(vertices, np.asarray(legacy.triangles), colors)
+
+
+def reconstruct_scene(scene: Scene, config: TSDFConfig = TSDFConfig()) -> Path:
+    """Fuses one scene, writes ``processed/fusion_mesh.ply`` and records it in scene.yaml."""
+    from cadon_viz.data.scene import SceneMeta
+
+    mesh = fuse(scene.frames, config)
+    if mesh.triangles.shape[0] == 0:
+        raise DatasetError(scene.path, "TSDF fusion produced an empty mesh (check depth and poses)")
+    out = layout.default_mesh_path(scene.path)
+    write_ply(out, mesh)
+    meta_file = layout.scene_meta_path(scene.path)
+    meta = scene.meta if meta_file.is_file() else SceneMeta()
+    rel = str(out.relative_to(scene.path))
+    if meta.mesh != rel:
+        layout.atomic_write_yaml(meta_file, replace(meta, mesh=rel).to_dict())
+    return out
