@@ -63,7 +63,6 @@ def fuse(frames: Iterable[Frame], config: TSDFConfig = TSDFConfig()) -> Mesh:
         block_count=config.block_count,
         device=device,
     )
-    trunc = config.trunc_voxels * config.voxel_size
     fused = 0
     for frame in frames:
         depth_m = np.array(frame.depth())
@@ -74,12 +73,13 @@ def fuse(frames: Iterable[Frame], config: TSDFConfig = TSDFConfig()) -> Mesh:
         color = o3d.t.geometry.Image(o3c.Tensor(np.ascontiguousarray(frame.rgb()))).to(device)
         intrinsic = o3c.Tensor(np.asarray(frame.K, dtype=np.float64))
         extrinsic = o3c.Tensor(invert_transform(np.asarray(frame.T_world_camera, np.float64)))
+        scale, far, trunc = layout.DEPTH_SCALE, config.depth_max, config.trunc_voxels
         blocks = grid.compute_unique_block_coordinates(
-            depth, intrinsic, extrinsic, layout.DEPTH_SCALE, config.depth_max, trunc_voxel_multiplier=config.trunc_voxels
+            depth, intrinsic, extrinsic, scale, far, trunc_voxel_multiplier=trunc
         )
         grid.integrate(
-            blocks, depth, color, intrinsic, intrinsic, extrinsic,
-            layout.DEPTH_SCALE, config.depth_max, trunc_voxel_multiplier=config.trunc_voxels,
+            blocks, depth, color, intrinsic, intrinsic, extrinsic, scale, far,
+            trunc_voxel_multiplier=trunc,
         )
         fused += 1
     if fused == 0:
