@@ -20,7 +20,11 @@ COMMANDS: dict[str, Any] = {
     "reconstruct": "cadon_viz.recon.commands:reconstruct",
 }
 
-LABEL_COMMANDS: dict[str, Any] = {}
+LABEL_COMMANDS: dict[str, Any] = {
+    "export": "cadon_viz.label.commands:export",
+    "import": "cadon_viz.label.commands:import_",
+    "stats": "cadon_viz.label.commands:stats",
+}
 
 
 def _resolve(spec: str) -> Callable[..., Any]:

@@ -122,3 +122,30 @@ def test_progress_counts_expected_keypoints(setup):
     rows = progress(store, dataset, schema)
     assert [(r.scene, r.frame, r.labelled, r.expected) for r in rows] == [
         ("clutter_0", 0, 0, 3), ("clutter_0", 1, 1, 3)]
+
+
+def test_label_cli_export_import_stats(setup, tmp_path, capsys):
+    from cadon_viz.cli import label_main
+    from cadon_viz.label.session import write_session
+
+    dataset, _, store = setup
+    write_session(store.folder, dataset.root, tmp_path / "schema.yaml")
+    store.apply(LabelKey("clutter_0", 0, 1, "north"), Label("sphere", 4.0, 5.0))
+
+    def run(*args):
+        with pytest.raises(SystemExit) as e:
+            label_main(list(args))
+        return e.value.code
+
+    out = store.folder / "keypoints.json"
+    assert run("export", str(out)) == 0 and len(load_keypoints(out).keypoints) == 1
+    assert run("export", str(tmp_path / "coco.json"), "--labels", str(store.folder),
+               "--format", "coco") == 0
+    assert json.loads((tmp_path / "coco.json").read_text())["annotations"][0]["keypoints"][:2] == [
+        4.5, 5.5]
+    assert run("import", str(out), "--labels", str(tmp_path / "again")) == 0
+    assert LabelStore(tmp_path / "again").get(LabelKey("clutter_0", 0, 1, "north")).u == 4.0
+    assert run("stats", str(store.folder)) == 0
+    assert "overall: 1/6 keypoints, 0/2 images complete" in capsys.readouterr().out
+    assert run("stats", str(tmp_path / "nowhere")) == 1
+    assert "no dataset/schema recorded" in capsys.readouterr().out

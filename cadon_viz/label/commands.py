@@ -1,0 +1,124 @@
+"""``cadon-label export | import | stats`` (``serve`` lives with the app)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+import tyro
+
+
+def export(
+    out: tyro.conf.Positional[Path],
+    labels: Path | None = None,
+    dataset: Path | None = None,
+    schema: Path | None = None,
+    format: Literal["keypoints", "coco"] = "keypoints",
+) -> int:
+    """Writes the labels as a validated keypoints.json (or COCO keypoints).
+
+    Args:
+        out: Output file, e.g. labelling/demo/keypoints.json.
+        labels: Labelling folder holding journal.jsonl (default: the folder of OUT).
+        dataset: Dataset folder (default: recorded in the folder's session.yaml).
+        schema: Schema yaml (default: recorded in session.yaml).
+        format: keypoints (our schema, docs/keypoints.md) or coco.
+    """
+    import json
+
+    from cadon_viz.data import Dataset, DatasetError
+    from cadon_viz.data.layout import atomic_write_text
+    from cadon_viz.eval.keypoints import parse_keypoints, save_keypoints, to_coco
+    from cadon_viz.label.io import export_keypoints, load_schema
+    from cadon_viz.label.session import read_session
+    from cadon_viz.label.store import LabelStore
+
+    folder = labels or out.parent
+    try:
+        session = read_session(folder, dataset, schema)
+        store = LabelStore(folder)
+        content = export_keypoints(
+            store.labels(), Dataset.open(session.dataset), load_schema(session.schema)
+        )
+        if format == "coco":
+            parse_keypoints(content.to_dict(), out)  # validate before converting
+            atomic_write_text(out, json.dumps(to_coco(content), indent=1) + "\n")
+        else:
+            save_keypoints(out, content)
+    except DatasetError as e:
+        print(f"ERROR {e}")
+        return 1
+    print(f"wrote {out}: {len(content.images)} images, {len(content.instances)} instances, "
+          f"{len(content.keypoints)} keypoints")
+    return 0
+
+
+def import_(
+    source: tyro.conf.Positional[Path],
+    labels: Path,
+    dataset: Path | None = None,
+    schema: Path | None = None,
+    category: str | None = None,
+) -> int:
+    """Imports keypoints.json or a Dense Object Nets annotation yaml into a labelling folder.
+
+    Args:
+        source: keypoints.json, or a .yaml list of image_a/image_b pixel pairs.
+        labels: Labelling folder to import into.
+        dataset: Dataset folder (recorded in session.yaml if given).
+        schema: Schema yaml (needed for Dense Object Nets yaml).
+        category: Category of the objects in a Dense Object Nets yaml.
+    """
+    from cadon_viz.data import DatasetError
+    from cadon_viz.label.io import edits_from_don_yaml, edits_from_keypoints, load_schema
+    from cadon_viz.label.session import read_session, write_session
+    from cadon_viz.label.store import LabelStore
+
+    try:
+        if source.suffix == ".json":
+            edits = edits_from_keypoints(source)
+        else:
+            session = read_session(labels, dataset, schema)
+            if category is None:
+                raise DatasetError(source, "a Dense Object Nets yaml needs --category")
+            edits = edits_from_don_yaml(source, load_schema(session.schema), category)
+        if dataset is not None and schema is not None:
+            write_session(labels, dataset, schema)
+        LabelStore(labels).apply_many(edits)
+    except DatasetError as e:
+        print(f"ERROR {e}")
+        return 1
+    print(f"imported {len(edits)} keypoints into {labels}")
+    return 0
+
+
+def stats(
+    labels: tyro.conf.Positional[Path], dataset: Path | None = None, schema: Path | None = None
+) -> int:
+    """Prints labelling progress: labelled / expected keypoints per image and overall.
+
+    Args:
+        labels: Labelling folder.
+        dataset: Dataset folder (default: from session.yaml).
+        schema: Schema yaml (default: from session.yaml).
+    """
+    from cadon_viz.data import Dataset, DatasetError
+    from cadon_viz.label.io import load_schema, progress
+    from cadon_viz.label.session import read_session
+    from cadon_viz.label.store import LabelStore
+
+    try:
+        session = read_session(labels, dataset, schema)
+        rows = progress(LabelStore(labels), Dataset.open(session.dataset),
+                        load_schema(session.schema))
+    except DatasetError as e:
+        print(f"ERROR {e}")
+        return 1
+    done = sum(min(r.labelled, r.expected) for r in rows)
+    total = sum(r.expected for r in rows)
+    for r in rows:
+        mark = "done" if r.labelled >= r.expected else "todo"
+        print(f"{mark}  {r.scene} frame {r.frame}: {r.labelled}/{r.expected}")
+    complete = sum(r.labelled >= r.expected for r in rows)
+    print(f"overall: {done}/{total} keypoints, {complete}/{len(rows)} images complete")
+    return 0
