@@ -18,6 +18,10 @@ import tyro
 COMMANDS: dict[str, Any] = {
     "check": "cadon_viz.data.commands:check",
     "reconstruct": "cadon_viz.recon.commands:reconstruct",
+    "eval": {
+        "correspondence": "cadon_viz.eval.commands:correspondence",
+    },
+    "train": "cadon_viz.train.commands:train",
 }
 
 LABEL_COMMANDS: dict[str, Any] = {

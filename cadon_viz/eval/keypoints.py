@@ -82,6 +82,7 @@ class KeypointFile:
     provenance: Provenance = field(
         default_factory=lambda: Provenance("unknown", now_iso())
     )
+    dataset: str | None = None  # dataset root the image files are relative to, if recorded
 
     def category(self, id_or_name: int | str) -> Category:
         for c in self.categories:
@@ -120,6 +121,7 @@ class KeypointFile:
             ],
             "keypoints": [asdict(k) for k in self.keypoints],
             "provenance": asdict(self.provenance),
+            **({"dataset": self.dataset} if self.dataset else {}),
         }
 
 
@@ -275,12 +277,16 @@ def parse_keypoints(data: Any, path: Path | str = "<keypoints>") -> KeypointFile
     if not isinstance(prov, dict) or not isinstance(prov.get("annotator"), str):
         c.add("provenance", "must be an object with an 'annotator' string")
         prov = {}
+    dataset = data.get("dataset")
+    if dataset is not None and not isinstance(dataset, str):
+        c.add("dataset", "must be a path string")
     if c.problems:
         raise DatasetError(path, "; ".join(p.reason for p in c.problems), c.problems)
     return KeypointFile(
         tuple(categories), tuple(images), tuple(instances), tuple(keypoints),
         Provenance(prov.get("annotator", "unknown"), str(prov.get("time", "")),
                    str(prov.get("tool", "cadon-viz"))),
+        dataset,
     )
 
 

@@ -1,0 +1,153 @@
+"""Correspondence evaluation on a keypoint benchmark: errors, CDF plots, metrics.
+
+For every evaluation pair (see :mod:`cadon_viz.eval.pairs`) each method
+describes the query and the target image, takes the query keypoint's
+descriptor and finds its best match by L2 over the *whole* target image. The
+error is the pixel distance to the nearest acceptable answer over the image
+diagonal; where depth is present, the 3D distance between the matched and the
+true surface points is recorded too.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from cadon_viz.data.scene import Dataset, Frame
+from cadon_viz.eval.keypoints import KeypointFile
+from cadon_viz.eval.metrics import summarise
+from cadon_viz.eval.pairs import EvalPair, evaluation_pairs
+
+
+class Describer(Protocol):
+    """Anything that maps ``uint8 (B, H, W, 3)`` images to ``(B, D, H, W)`` descriptors."""
+
+    def describe(self, images: np.ndarray) -> torch.Tensor: ...
+
+
+@dataclass(frozen=True)
+class MethodResult:
+    """Errors of one method on one target kind.
+
+    Attributes:
+        errors: ``(P,)`` pixel error over the image diagonal, one per pair.
+        errors_3d: ``(P,)`` metres between matched and true surface points (NaN without depth).
+    """
+
+    errors: np.ndarray
+    errors_3d: np.ndarray
+
+    def metrics(self) -> dict[str, float]:
+        out = summarise(self.errors)
+        finite = self.errors_3d[np.isfinite(self.errors_3d)]
+        out["median_3d_m"] = float(np.median(finite)) if finite.size else float("nan")
+        out["pairs_3d"] = int(finite.size)
+        return out
+
+
+class _DescriptorCache:
+    """Descriptors of each (method, image) computed once; images read once."""
+
+    def __init__(self, frame_of: Callable[[int], Frame], describer: Describer):
+        self.frame_of = frame_of
+        self.describer = describer
+        self.cache: dict[int, torch.Tensor] = {}
+
+    def __call__(self, image_id: int) -> torch.Tensor:
+        if image_id not in self.cache:
+            rgb = np.array(self.frame_of(image_id).rgb())  # writable copy for torch
+            self.cache[image_id] = self.describer.describe(rgb[None])[0].float().cpu()
+        return self.cache[image_id]
+
+
+def _surface_point(frame: Frame, uv: np.ndarray) -> np.ndarray:
+    from cadon_viz.model.infer import pixel_to_world
+
+    p = pixel_to_world((float(uv[0]), float(uv[1])), np.asarray(frame.depth()), frame.K,
+                       frame.T_world_camera)
+    return np.full(3, np.nan) if p is None else p
+
+
+def _frame_lookup(dataset: Dataset, content: KeypointFile) -> Callable[[int], Frame]:
+    images = {i.id: i for i in content.images}
+
+    def frame_of(image_id: int) -> Frame:
+        record = images[image_id]
+        return dataset.scene(record.scene).frame(record.frame)
+
+    return frame_of
+
+
+def evaluate(
+    dataset: Dataset,
+    content: KeypointFile,
+    methods: dict[str, Describer],
+    target_kind: str,
+    max_pairs: int | None = 2000,
+    seed: int = 0,
+    progress: bool = True,
+) -> dict[str, MethodResult]:
+    """Errors of every method on the pairs of one target kind."""
+    from cadon_viz.model.infer import best_match
+
+    pairs = evaluation_pairs(content, target_kind, max_pairs=max_pairs, seed=seed)
+    frame_of = _frame_lookup(dataset, content)
+    results = {}
+    for name, describer in methods.items():
+        cache = _DescriptorCache(frame_of, describer)
+        errors, errors_3d = [], []
+        it: Iterable[EvalPair] = pairs
+        if progress:
+            it = tqdm(pairs, desc=f"{name} ({target_kind})", unit="pair")
+        for pair in it:
+            query_desc = cache(pair.query_image)
+            u, v = (int(round(c)) for c in pair.query_uv)
+            (mu, mv), _ = best_match(query_desc[:, v, u], cache(pair.target_image))
+            target = frame_of(pair.target_image)
+            d = np.linalg.norm(pair.target_uv - np.array([mu, mv], dtype=np.float64), axis=1)
+            errors.append(d.min() / np.hypot(target.width, target.height))
+            matched = _surface_point(target, np.array([mu, mv]))
+            truths = np.stack([_surface_point(target, t) for t in pair.target_uv])
+            errors_3d.append(np.nanmin(np.linalg.norm(truths - matched, axis=1))
+                             if np.isfinite(truths).any() and np.isfinite(matched).all()
+                             else np.nan)
+        results[name] = MethodResult(np.asarray(errors), np.asarray(errors_3d))
+        cache.cache.clear()
+    return results
+
+
+def plot_cdfs(results: dict[str, dict[str, MethodResult]], out: Path,
+              max_error: float = 0.25) -> Path:
+    """One figure, a panel per target kind, every method's CDF on each (as in the paper)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from cadon_viz.eval.metrics import cdf
+
+    kinds = list(results)
+    fig, axes = plt.subplots(1, len(kinds), figsize=(5.2 * len(kinds), 4.2), squeeze=False)
+    grid = np.linspace(0, max_error, 400)
+    titles = {"single_object": "single-object targets", "multi_object": "multi-object targets"}
+    for ax, kind in zip(axes[0], kinds, strict=True):
+        for name, result in results[kind].items():
+            ax.plot(grid, cdf(result.errors, grid), label=f"{name} (n={result.errors.size})")
+        ax.set_title(titles.get(kind, kind))
+        ax.set_xlabel("pixel error / image diagonal")
+        ax.set_ylabel("fraction of pairs")
+        ax.set_xlim(0, max_error)
+        ax.set_ylim(0, 1)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

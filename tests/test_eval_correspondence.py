@@ -1,0 +1,81 @@
+"""Correspondence evaluation end to end on analytic scenes with known-answer describers."""
+
+import numpy as np
+import pytest
+import torch
+
+from cadon_viz.data import Dataset, ObjectInfo, SceneMeta, layout
+from cadon_viz.eval.correspondence import evaluate, plot_cdfs
+from cadon_viz.eval.daisy import Daisy
+from cadon_viz.eval.keypoints import parse_keypoints
+from cadon_viz.geometry import invert_transform, project, transform_points, visible_in
+
+from synthetic import write_sphere_scene
+
+NORTH = np.array([[0.0, 0.0, 0.1]])  # top of the sphere, seen by every ring camera
+
+
+class ColourIsNormal:
+    """The test sphere is coloured by its normal, so colour is an exact descriptor."""
+
+    def describe(self, images):
+        return torch.from_numpy(np.asarray(images)).permute(0, 3, 1, 2).float() / 255.0
+
+
+class Constant:
+    def describe(self, images):
+        b, h, w, _ = np.asarray(images).shape
+        return torch.zeros(b, 2, h, w)
+
+
+@pytest.fixture(scope="module")
+def benchmark(tmp_path_factory):
+    root = tmp_path_factory.mktemp("bench")
+    for name in ("seq_a", "seq_b", "clutter"):
+        write_sphere_scene(root / name, n_frames=3, width=96, height=72)
+    meta = SceneMeta("multi_object", (ObjectInfo(1, "sphere_1", "sphere"),))
+    layout.atomic_write_yaml(layout.scene_meta_path(root / "clutter"), meta.to_dict())
+    dataset = Dataset.open(root)
+    images, instances, keypoints = [], [], []
+    for scene in dataset:
+        for frame in scene.frames:
+            uv, z = project(transform_points(invert_transform(frame.T_world_camera), NORTH),
+                            frame.K)
+            assert visible_in(uv, z, np.asarray(frame.depth()), abs_tol=0.01).all()
+            image_id = len(images) + 1
+            images.append({"id": image_id, "scene": scene.name, "frame": frame.index,
+                           "file": str(frame.rgb_path.relative_to(root)), "width": 96,
+                           "height": 72, "kind": scene.meta.kind})
+            instances.append({"id": image_id, "image": image_id, "category": 1, "object_id": 1})
+            keypoints.append({"instance": image_id, "name": "north", "u": float(uv[0, 0]),
+                              "v": float(uv[0, 1]), "visibility": 2})
+    content = parse_keypoints({
+        "schema_version": 1,
+        "categories": [{"id": 1, "name": "sphere", "keypoints": ["north"]}],
+        "images": images, "instances": instances, "keypoints": keypoints,
+        "provenance": {"annotator": "test"},
+    })
+    return dataset, content
+
+
+def test_exact_describer_scores_near_zero_and_constant_one_fails(benchmark, tmp_path):
+    dataset, content = benchmark
+    results = {}
+    for kind, pairs in (("single_object", 18), ("multi_object", 18)):
+        res = evaluate(dataset, content, {"exact": ColourIsNormal(), "constant": Constant()},
+                       kind, progress=False)
+        exact, constant = res["exact"].metrics(), res["constant"].metrics()
+        assert exact["pairs"] == pairs  # 6 query frames x 3 frames of each other scene
+        assert exact["under_0.02"] == 1.0 and exact["median_3d_m"] < 0.01
+        assert constant["under_0.10"] == 0.0 and constant["median"] > 0.3
+        results[kind] = res
+    figure = plot_cdfs(results, tmp_path / "cdf.png")
+    assert figure.stat().st_size > 10_000
+
+
+def test_daisy_runs_as_a_method(benchmark):
+    dataset, content = benchmark
+    res = evaluate(dataset, content, {"DAISY": Daisy()}, "multi_object", max_pairs=4,
+                   progress=False)
+    m = res["DAISY"].metrics()
+    assert m["pairs"] == 4 and 0.0 <= m["median"] < 1.0
