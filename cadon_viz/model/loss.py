@@ -1,0 +1,167 @@
+"""Pixelwise contrastive losses, as small pure functions.
+
+The Dense Object Nets loss is a sum of terms, each over a set of pixel pairs:
+
+* matches: ``L_match = mean ||d_a - d_b||^2``;
+* non-matches: ``L_nonmatch = sum max(0, M - ||d_a - d_b||)^2 / n_hard``, with
+  ``n_hard`` the number of non-matches whose hinge is non-zero.
+
+A :class:`PairTerm` names pixels in a batch of descriptor images (any two
+images, so class-aware variants can push apart descriptors of different
+objects) and may carry a per-pair weight (a confidence ``c`` in ``[0, 1]``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import torch
+
+DEFAULT_MARGIN = 0.5
+_EPS = 1e-12
+
+
+def descriptor_distance(d_a: torch.Tensor, d_b: torch.Tensor) -> torch.Tensor:
+    """Euclidean distances ``(N,)`` between rows of ``(N, D)`` descriptors.
+
+    The gradient stays finite for identical descriptors.
+    """
+    return torch.sqrt(((d_a - d_b) ** 2).sum(-1) + _EPS)
+
+
+def match_loss(d_a: torch.Tensor, d_b: torch.Tensor, weight: torch.Tensor | None = None):
+    """``mean ||d_a - d_b||^2`` over matches (weighted mean with ``weight``); 0 for none.
+
+    Args:
+        d_a: ``(N, D)`` descriptors in image A.
+        d_b: ``(N, D)`` descriptors of the matching pixels in image B.
+        weight: Optional ``(N,)`` non-negative weight per match.
+    """
+    squared = ((d_a - d_b) ** 2).sum(-1)
+    if squared.numel() == 0:
+        return squared.sum()
+    if weight is None:
+        return squared.mean()
+    return (weight * squared).sum() / weight.sum().clamp_min(_EPS)
+
+
+def hinge(distance: torch.Tensor, margin: float = DEFAULT_MARGIN) -> torch.Tensor:
+    """``max(0, margin - distance)`` elementwise."""
+    return torch.clamp(margin - distance, min=0.0)
+
+
+def nonmatch_loss(
+    d_a: torch.Tensor,
+    d_b: torch.Tensor,
+    margin: float = DEFAULT_MARGIN,
+    weight: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """Hinge loss on non-matches, normalised by the number of hard non-matches.
+
+    ``sum w * max(0, M - ||d_a - d_b||)^2 / #{hinge > 0}``; with ``weight``
+    (a confidence ``c`` per pair) each pair's contribution is scaled by it and
+    pairs of zero weight do not count as hard. Returns 0 when nothing is hard.
+
+    Args:
+        d_a: ``(N, D)`` descriptors of the first pixels (any image).
+        d_b: ``(N, D)`` descriptors of the second pixels (any image).
+        margin: Hinge margin ``M``.
+        weight: Optional ``(N,)`` weight per pair.
+    """
+    h = hinge(descriptor_distance(d_a, d_b), margin)
+    squared = h**2
+    hard = h > 0
+    if weight is not None:
+        squared = weight * squared
+        hard = hard & (weight > 0)
+    return squared.sum() / hard.sum().clamp_min(1).to(squared.dtype)
+
+
+def gather_descriptors(
+    descriptors: torch.Tensor, image_index: torch.Tensor, uv: torch.Tensor
+) -> torch.Tensor:
+    """Bilinearly interpolated descriptors at sub-pixel positions.
+
+    Args:
+        descriptors: ``(B, D, H, W)`` descriptor images.
+        image_index: ``(N,)`` long, which image each point belongs to.
+        uv: ``(N, 2)`` pixel coordinates (u = column, v = row; pixel centres are
+            integers). Coordinates are clamped to the image.
+
+    Returns:
+        ``(N, D)`` descriptors.
+    """
+    _, dim, height, width = descriptors.shape
+    flat = descriptors.permute(0, 2, 3, 1).reshape(-1, dim)
+    u = uv[:, 0].clamp(0, width - 1)
+    v = uv[:, 1].clamp(0, height - 1)
+    u0 = u.floor().clamp(max=width - 2 if width > 1 else 0)
+    v0 = v.floor().clamp(max=height - 2 if height > 1 else 0)
+    fu = (u - u0).unsqueeze(-1).to(flat.dtype)
+    fv = (v - v0).unsqueeze(-1).to(flat.dtype)
+    u0, v0 = u0.long(), v0.long()
+    u1 = (u0 + 1).clamp(max=width - 1)
+    v1 = (v0 + 1).clamp(max=height - 1)
+    base = image_index.long() * (height * width)
+
+    def at(vv: torch.Tensor, uu: torch.Tensor) -> torch.Tensor:
+        return flat[base + vv * width + uu]
+
+    top = at(v0, u0) * (1 - fu) + at(v0, u1) * fu
+    bottom = at(v1, u0) * (1 - fu) + at(v1, u1) * fu
+    return top * (1 - fv) + bottom * fv
+
+
+@dataclass(frozen=True)
+class PairTerm:
+    """One loss term over pixel pairs of a batch of images.
+
+    Attributes:
+        name: Label for logs, e.g. ``match`` or ``nonmatch_background``.
+        kind: ``match`` pulls the pairs together, ``nonmatch`` pushes them apart.
+        index_a: ``(N,)`` long, image of the first pixel of each pair.
+        uv_a: ``(N, 2)`` first pixel.
+        index_b: ``(N,)`` long, image of the second pixel.
+        uv_b: ``(N, 2)`` second pixel.
+        weight: Optional ``(N,)`` per-pair weight (confidence).
+        scale: Multiplier of this term in the total loss.
+    """
+
+    name: str
+    kind: Literal["match", "nonmatch"]
+    index_a: torch.Tensor
+    uv_a: torch.Tensor
+    index_b: torch.Tensor
+    uv_b: torch.Tensor
+    weight: torch.Tensor | None = None
+    scale: float = 1.0
+
+    def __len__(self) -> int:
+        return int(self.uv_a.shape[0])
+
+
+def term_loss(
+    descriptors: torch.Tensor, term: PairTerm, margin: float = DEFAULT_MARGIN
+) -> torch.Tensor:
+    """Unscaled loss of one :class:`PairTerm` on ``(B, D, H, W)`` descriptors."""
+    d_a = gather_descriptors(descriptors, term.index_a, term.uv_a)
+    d_b = gather_descriptors(descriptors, term.index_b, term.uv_b)
+    if term.kind == "match":
+        return match_loss(d_a, d_b, term.weight)
+    if term.kind == "nonmatch":
+        return nonmatch_loss(d_a, d_b, margin, term.weight)
+    raise ValueError(f"unknown loss term kind {term.kind!r} (term {term.name!r})")
+
+
+def total_loss(
+    descriptors: torch.Tensor, terms: tuple[PairTerm, ...], margin: float = DEFAULT_MARGIN
+) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    """Sum of ``scale * loss`` over terms, plus each unscaled term by name (detached)."""
+    parts: dict[str, torch.Tensor] = {}
+    total = descriptors.sum() * 0.0  # keeps the graph (and DDP) whole when a term is empty
+    for term in terms:
+        value = term_loss(descriptors, term, margin)
+        parts[term.name] = value.detach()
+        total = total + term.scale * value
+    return total, parts

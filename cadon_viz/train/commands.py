@@ -1,0 +1,57 @@
+"""``cadon-viz train``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import tyro
+
+from cadon_viz.train.config import DEFAULT_CONFIG, TrainConfig
+
+
+def train(
+    dataset: tyro.conf.Positional[Path],
+    out: Path,
+    variant: str = "don",
+    config: Annotated[TrainConfig, tyro.conf.arg(name="")] = DEFAULT_CONFIG,
+    rerun: Path | None = None,
+    rerun_live: bool = False,
+    no_progress: bool = False,
+) -> int:
+    """Trains a dense descriptor network (resumes if OUT already holds checkpoints).
+
+    Multi-GPU: launch the same command with ``torchrun --nproc-per-node N -m cadon_viz.cli``.
+
+    Args:
+        dataset: Dataset folder in the Dense Object Nets layout.
+        out: Run folder for checkpoints and the final model.safetensors / model.json.
+        variant: Training variant: don (others as registered).
+        config: Training configuration (paper defaults).
+        rerun: Log losses, descriptor images and matches to this .rrd file.
+        rerun_live: Log to a live Rerun viewer (spawned if none is running).
+        no_progress: Hide the progress bar.
+    """
+    import logging
+
+    from cadon_viz.data import DatasetError
+    from cadon_viz.model.checkpoint import CheckpointError
+    from cadon_viz.train.loop import run_training
+
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    try:
+        result = run_training(
+            dataset, out, variant, config, rerun=rerun, rerun_live=rerun_live,
+            progress=not no_progress,
+        )
+    except (DatasetError, CheckpointError, ValueError, FileNotFoundError) as e:
+        print(f"ERROR {e}")
+        return 1
+    if result.start_step >= result.final_step and result.start_step > 0:
+        print(f"already trained to step {result.final_step}: {result.model_path}")
+    else:
+        print(
+            f"trained steps {result.start_step}..{result.final_step}, loss "
+            f"{result.first_loss:.4f} -> {result.final_loss:.4f}: {result.model_path}"
+        )
+    return 0

@@ -1,0 +1,92 @@
+"""The training configuration: one frozen dataclass, read from the command line by tyro.
+
+Defaults follow the paper: 3,500 iterations, Adam at lr 1e-4 decayed by 0.9
+every 250 steps, weight decay 1e-4, D = 5, margin M = 0.5.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from cadon_viz.model.augment import AugmentConfig
+from cadon_viz.model.correspondences import SamplingConfig
+from cadon_viz.model.network import NetworkConfig
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything a training run depends on.
+
+    Attributes:
+        iterations: Optimizer steps in total (a resumed run continues to this).
+        batch_size: Image pairs per step and per process.
+        lr: Adam learning rate.
+        lr_decay: Multiplier of the learning rate every ``lr_decay_every`` steps.
+        lr_decay_every: Steps between learning-rate decays.
+        weight_decay: Adam weight decay.
+        margin: Non-match hinge margin ``M``.
+        height: Training image height in pixels (None: the dataset's own).
+        width: Training image width in pixels (None: the dataset's own).
+        augment: Apply the augmentations in ``augmentation``.
+        seed: Seed of initialisation and of every step's sampling.
+        device: ``cpu``, ``cuda``, ``cuda:1``... (None: CUDA when available).
+        checkpoint_every: Steps between checkpoints.
+        keep_checkpoints: Checkpoints kept on disk.
+        log_every: Steps between loss logs (progress bar and Rerun).
+        image_log_every: Steps between descriptor-image logs to Rerun.
+        max_cached_frames: Frames kept decoded in memory.
+        graph: Similarity graph used by the class-aware variants (ignored by ``don``).
+        network: Network shape and initialisation.
+        sampling: Correspondence counts and tests.
+        augmentation: Augmentation strengths.
+    """
+
+    iterations: int = 3500
+    batch_size: int = 1
+    lr: float = 1e-4
+    lr_decay: float = 0.9
+    lr_decay_every: int = 250
+    weight_decay: float = 1e-4
+    margin: float = 0.5
+    height: int | None = None
+    width: int | None = None
+    augment: bool = True
+    seed: int = 0
+    device: str | None = None
+    checkpoint_every: int = 250
+    keep_checkpoints: int = 2
+    log_every: int = 10
+    image_log_every: int = 250
+    max_cached_frames: int = 4096
+    graph: Path | None = None
+    network: NetworkConfig = field(default_factory=NetworkConfig)
+    sampling: SamplingConfig = field(default_factory=SamplingConfig)
+    augmentation: AugmentConfig = field(default_factory=AugmentConfig)
+
+    def __post_init__(self) -> None:
+        for name in ("iterations", "batch_size", "lr_decay_every", "checkpoint_every",
+                     "log_every", "image_log_every"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if (self.height is None) != (self.width is None):
+            raise ValueError("give both height and width, or neither")
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able form (paths as strings)."""
+        return _jsonable(dataclasses.asdict(self))
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+DEFAULT_CONFIG = TrainConfig()

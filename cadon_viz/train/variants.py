@@ -1,0 +1,198 @@
+"""Training variants: each is a sampler of batches for the one training loop.
+
+A variant turns a step's random numbers into a :class:`Batch`: a stack of
+images plus loss terms over pixel pairs of those images (matches, non-matches,
+optionally weighted). The loop runs the network once over ``batch.images`` and
+sums the terms, so a new variant only decides *which pixels* to pull together
+or push apart. Register one with::
+
+    @register_variant("don-soft")
+    def _make(context: VariantContext) -> Variant:
+        return SoftSampler(context)
+
+``don`` (plain Dense Object Nets) is defined here; the class-aware variants
+(don-hard, don-soft, don-gt, don-soft-gt) add extra ``nonmatch`` terms between
+images of different objects, with a confidence as the term's weight.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+import torch
+
+from cadon_viz.data import Dataset, Scene
+from cadon_viz.model.augment import augment_pairs
+from cadon_viz.model.correspondences import Correspondences, PixelPairs, sample_correspondences
+from cadon_viz.model.loss import PairTerm
+from cadon_viz.train.config import TrainConfig
+from cadon_viz.train.frames import FrameStore, PairSampler
+
+
+@dataclass(frozen=True)
+class StepRandom:
+    """A step's random sources: host-side choices and a generator on the training device."""
+
+    host: np.random.Generator
+    device: torch.Generator
+
+
+def step_random(seed: int, step: int, rank: int, device: torch.device) -> StepRandom:
+    """Random sources that depend only on ``(seed, step, rank)``, so a resumed run
+    draws exactly what an uninterrupted one would have."""
+    host = np.random.default_rng([seed, rank, step])
+    gen = torch.Generator(device=device)
+    gen.manual_seed(int(host.integers(2**62)))
+    return StepRandom(host, gen)
+
+
+@dataclass(frozen=True)
+class Batch:
+    """One training step's input.
+
+    Attributes:
+        images: ``float (N, 3, H, W)`` RGB in [0, 1] on the training device.
+        masks: ``bool (N, H, W)`` object masks (for logging).
+        terms: Loss terms over pixels of ``images``.
+        info: Free-form description for logs (e.g. which frames).
+    """
+
+    images: torch.Tensor
+    masks: torch.Tensor
+    terms: tuple[PairTerm, ...]
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+class Variant(Protocol):
+    """A sampler of training batches."""
+
+    def sample(self, step: int, random: StepRandom) -> Batch: ...
+
+
+@dataclass(frozen=True)
+class VariantContext:
+    """What a variant may build itself from.
+
+    Attributes:
+        dataset: The opened dataset.
+        config: The training configuration.
+        device: Training device of this process.
+        rank: Process rank (0 alone).
+        world_size: Number of processes.
+    """
+
+    dataset: Dataset
+    config: TrainConfig
+    device: torch.device
+    rank: int = 0
+    world_size: int = 1
+
+
+VariantFactory = Callable[[VariantContext], Variant]
+_VARIANTS: dict[str, VariantFactory] = {}
+
+
+def register_variant(name: str) -> Callable[[VariantFactory], VariantFactory]:
+    """Decorator registering a variant factory under ``name``."""
+
+    def wrap(factory: VariantFactory) -> VariantFactory:
+        if name in _VARIANTS:
+            raise ValueError(f"training variant {name!r} is registered twice")
+        _VARIANTS[name] = factory
+        return factory
+
+    return wrap
+
+
+def variant_names() -> list[str]:
+    return sorted(_VARIANTS)
+
+
+def make_variant(name: str, context: VariantContext) -> Variant:
+    """Builds the registered variant ``name``."""
+    if name not in _VARIANTS:
+        raise ValueError(f"unknown training variant {name!r}; known: {', '.join(variant_names())}")
+    return _VARIANTS[name](context)
+
+
+# --------------------------------------------------------------------------- don
+
+
+def _term(name: str, kind: str, pairs: PixelPairs, num_pairs: int) -> PairTerm:
+    return PairTerm(name, kind, pairs.pair, pairs.uv_a, pairs.pair + num_pairs, pairs.uv_b)
+
+
+def don_terms(corr: Correspondences) -> tuple[PairTerm, ...]:
+    """The three Dense Object Nets terms for images stacked as ``[A_0..A_p, B_0..B_p]``."""
+    p = corr.num_pairs
+    return (
+        _term("match", "match", corr.matches, p),
+        _term("nonmatch_object", "nonmatch", corr.nonmatch_object, p),
+        _term("nonmatch_background", "nonmatch", corr.nonmatch_background, p),
+    )
+
+
+def training_scenes(dataset: Dataset) -> list[Scene]:
+    """Single-object sequences when the dataset has any, else every scene."""
+    single = dataset.by_kind("single_object")
+    return single if single else list(dataset.scenes)
+
+
+class DonSampler:
+    """Plain Dense Object Nets: pairs of frames of one sequence, correspondences from
+    depth and poses, independent augmentation of both images.
+
+    Args:
+        context: Dataset, configuration and device.
+    """
+
+    def __init__(self, context: VariantContext):
+        cfg = context.config
+        self.config = cfg
+        self.device = context.device
+        self.scenes = training_scenes(context.dataset)
+        self.store = FrameStore(self.scenes, cfg.height, cfg.width, cfg.max_cached_frames)
+        self.pairs = PairSampler(
+            self.scenes, cfg.sampling.min_translation, cfg.sampling.min_rotation_deg,
+            str(context.dataset.root),
+        )
+
+    def draw_pairs(self, random: StepRandom) -> list[tuple[int, int, int]]:
+        return [self.pairs.sample(random.host) for _ in range(self.config.batch_size)]
+
+    def sample(self, step: int, random: StepRandom) -> Batch:
+        chosen = self.draw_pairs(random)
+        a = self.store.batch([(s, i) for s, i, _ in chosen], self.device)
+        b = self.store.batch([(s, j) for s, _, j in chosen], self.device)
+        corr = sample_correspondences(
+            a.depth, a.mask, a.K, a.T_world_camera, b.depth, b.mask, b.K, b.T_world_camera,
+            self.config.sampling, random.device,
+        )
+        images_a, images_b = a.rgb.float() / 255.0, b.rgb.float() / 255.0
+        masks_a, masks_b = a.mask, b.mask
+        if self.config.augment:
+            images_a, masks_a, images_b, masks_b, corr = augment_pairs(
+                images_a, masks_a, images_b, masks_b, corr, self.config.augmentation,
+                random.device,
+            )
+        info = {
+            "frames": [
+                (self.scenes[s].name, self.scenes[s].frames[i].index,
+                 self.scenes[s].frames[j].index) for s, i, j in chosen
+            ],
+            "num_matches": len(corr.matches),
+        }
+        return Batch(
+            images=torch.cat([images_a, images_b]),
+            masks=torch.cat([masks_a, masks_b]),
+            terms=don_terms(corr),
+            info=info,
+        )
+
+
+@register_variant("don")
+def _make_don(context: VariantContext) -> Variant:
+    return DonSampler(context)
