@@ -18,6 +18,7 @@ import tyro
 COMMANDS: dict[str, Any] = {
     "check": "cadon_viz.data.commands:check",
     "reconstruct": "cadon_viz.recon.commands:reconstruct",
+    "graph": "cadon_viz.graph.commands:graph",
     "eval": {
         "correspondence": "cadon_viz.eval.commands:correspondence",
     },

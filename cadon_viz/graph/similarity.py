@@ -18,6 +18,9 @@ Given per-frame features and the sequence of every frame:
     (1 for identical cluster distributions).
 
   Both lie in [0, 1] and come from the ``n x N_g`` histograms, never a frames x frames matrix.
+  With ``GraphConfig.scale = "rms"`` (default) W- is measured after scaling all features
+  by one global factor that gives them unit mean variance per dimension (see
+  :class:`GraphConfig`); ``SimilarityGraph.feature_scale`` records the factor.
 * **W = max(lambda W+ - W-, 0)** off the diagonal, ``W(i, i) = 0`` (a walk should move).
 * **Confidence c** = W- min-max normalised over the off-diagonal pairs, in [0, 1]: how sure
   the graph is that two sequences differ. ``c(i, i) = 0``; if every off-diagonal W- is equal
@@ -43,6 +46,7 @@ from cadon_viz.graph.assignment import batched_min_assignment
 from cadon_viz.graph.kmeans import Progress, global_kmeans, local_kmeans
 
 WPlusKind = Literal["cooccurrence", "intersection"]
+ScaleKind = Literal["rms", "none"]
 
 
 @dataclass(frozen=True)
@@ -54,6 +58,11 @@ class GraphConfig:
         n_global: Global clusters over all frames (N_g), capped by the number of frames.
         lam: Weight lambda of W+ in ``W = max(lambda W+ - W-, 0)``.
         w_plus: Definition of W+ (see the module docstring).
+        scale: ``"rms"`` measures W- on features scaled by one global factor ``s`` that
+            gives them unit mean variance per dimension (``s = 1 / sqrt(mean_f var_f)``), so
+            that ``lam`` means the same for raw pixels in [0, 1] and ResNet activations in
+            the tens; ``"none"`` uses the features as they are. K-means and W+ do not depend
+            on a global scale; W- is linear in it, so this simply multiplies W- by ``s``.
         seed: Seed of every random choice.
         local_iters: Maximum Lloyd iterations of the local K-means.
         global_sample_factor: Global K-means subsample is ``factor * N_g`` frames.
@@ -65,6 +74,7 @@ class GraphConfig:
     n_global: int = 300
     lam: float = 0.1
     w_plus: WPlusKind = "cooccurrence"
+    scale: ScaleKind = "rms"
     seed: int = 0
     local_iters: int = 20
     global_sample_factor: int = 16
@@ -180,6 +190,8 @@ class SimilarityGraph:
         classes: Optional ``(n,)`` int64 class per node (e.g. from
             :func:`cadon_viz.graph.classes.discover_classes`), or ``None``.
         classes_method: How ``classes`` were obtained ("" if none).
+        feature_scale: Global factor applied to the features for W- (1 for ``scale="none"``);
+            ``local_centroids`` are in the unscaled feature space.
     """
 
     names: tuple[str, ...]
@@ -199,6 +211,7 @@ class SimilarityGraph:
     featuriser: str = ""
     classes: np.ndarray | None = None
     classes_method: str = ""
+    feature_scale: float = 1.0
 
     def __len__(self) -> int:
         return len(self.names)
@@ -286,7 +299,8 @@ def build_similarity_graph(
     hist = histograms(sequence, clusters, n, len(g_centres))
     if progress is not None:
         progress("weights", 0, 1)
-    wm = w_minus(centroids, counts)
+    scale = feature_scale(features) if cfg.scale == "rms" else 1.0
+    wm = w_minus(centroids, counts) * scale
     wp = w_plus(hist, cfg.w_plus)
     if progress is not None:
         progress("weights", 1, 1)
@@ -306,4 +320,20 @@ def build_similarity_graph(
         objects=None if objects is None else tuple(objects),
         config=cfg,
         featuriser=featuriser,
+        feature_scale=scale,
     )
+
+
+def feature_scale(features: np.ndarray, chunk: int = 1 << 16) -> float:
+    """``1 / sqrt(mean over dimensions of the per-dimension variance)``; 1 for constant data."""
+    x = torch.from_numpy(np.ascontiguousarray(features, dtype=np.float32))
+    n = x.shape[0]
+    mean = torch.zeros(x.shape[1], dtype=torch.float64)
+    for s in range(0, n, chunk):
+        mean += x[s : s + chunk].double().sum(0)
+    mean /= n
+    total = 0.0
+    for s in range(0, n, chunk):
+        total += float(((x[s : s + chunk].double() - mean) ** 2).sum())
+    var = total / (n * x.shape[1])
+    return 1.0 / np.sqrt(var) if var > 0 else 1.0

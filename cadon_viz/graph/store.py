@@ -68,6 +68,7 @@ def save_graph(graph: SimilarityGraph, path: Path | str) -> None:
         objects_known=objects_known,
         classes=np.zeros(0, np.int64) if graph.classes is None else np.asarray(graph.classes),
         classes_method=np.array(graph.classes_method),
+        feature_scale=np.array(float(graph.feature_scale)),
     )
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
@@ -143,4 +144,5 @@ def load_graph(path: Path | str) -> SimilarityGraph:
         featuriser=str(data["featuriser"]),
         classes=classes.astype(np.int64) if classes.size else None,
         classes_method=str(data.get("classes_method", np.array(""))),
+        feature_scale=float(data.get("feature_scale", np.array(1.0))),
     )
