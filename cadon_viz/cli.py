@@ -18,9 +18,13 @@ import tyro
 COMMANDS: dict[str, Any] = {
     "check": "cadon_viz.data.commands:check",
     "reconstruct": "cadon_viz.recon.commands:reconstruct",
+    "serve": "cadon_viz.viz.commands:serve",
+    "generate": "cadon_viz.sim.commands:generate",
     "graph": "cadon_viz.graph.commands:graph",
     "eval": {
         "correspondence": "cadon_viz.eval.commands:correspondence",
+        "classify": "cadon_viz.eval.commands:classify",
+        "tsne": "cadon_viz.eval.commands:tsne",
     },
     "train": "cadon_viz.train.commands:train",
 }

@@ -59,12 +59,17 @@ def render_sphere(
 def write_sphere_scene(
     scene_dir: Path, n_frames: int = 8, width: int = 80, height: int = 60,
     radius: float = 0.1, floor_z: float | None = None, indices: list[int] | None = None,
+    tint: tuple[float, float, float] = (1.0, 1.0, 1.0), object_name: str = "sphere_0",
+    category: str = "sphere",
 ) -> Path:
+    """Writes a sphere scene; ``tint`` scales the sphere's colours (to make classes differ)."""
     K = intrinsics_from_fov(width, height, 60.0)
-    meta = SceneMeta(objects=(ObjectInfo(1, "sphere_0", "sphere"),))
+    meta = SceneMeta(objects=(ObjectInfo(1, object_name, category),))
     writer = SceneWriter(scene_dir, K, width, height, meta)
     indices = indices if indices is not None else list(range(n_frames))
     for index, T in zip(indices, ring_poses(len(indices)), strict=True):
         depth, rgb, mask = render_sphere(K, T, width, height, radius=radius, floor_z=floor_z)
+        tinted = np.clip(rgb * np.asarray(tint, dtype=np.float64), 0, 255).astype(np.uint8)
+        rgb = np.where(mask[..., None], tinted, rgb)
         writer.write_frame(index, rgb, depth, mask, T)
     return Path(scene_dir)

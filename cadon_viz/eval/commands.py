@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import tyro
+
 
 def _model_name(path: Path, meta: dict) -> str:
     variant = meta.get("variant")
@@ -82,3 +84,89 @@ def _dataset_root(benchmark: Path, recorded: str | None) -> Path:
         p = Path(recorded)
         return p if p.is_absolute() else (benchmark.parent / p)
     return benchmark.parent
+
+
+def classify(
+    dataset: tyro.conf.Positional[Path],
+    featurisers: tuple[str, ...] = ("raw", "resnet50-random"),
+    weights: Path | None = None,
+    n_train: int = 600,
+    n_test: int = 2000,
+    out: Path = Path("results/classify"),
+    seed: int = 0,
+) -> int:
+    """The input-type table: K-means class discovery accuracy (Hungarian), NMI and ARI.
+
+    Args:
+        dataset: Dataset with labelled single-object sequences (two or more per instance).
+        featurisers: Frame featurisers to compare (see `cadon-viz graph --help`).
+        weights: Weights file for featurisers that take one (resnet50-imagenet, a DON checkpoint
+            for masked-descriptor).
+        n_train: Training images (from training sequences).
+        n_test: Test images (from held-out sequences of known instances).
+        out: Folder for table.md and metrics.json.
+        seed: Seed of the image samples and K-means.
+    """
+    import json
+
+    from cadon_viz.data import Dataset, DatasetError
+    from cadon_viz.data.layout import atomic_write_text
+    from cadon_viz.eval.classify import classify_table, markdown_table
+    from cadon_viz.graph.features import FeaturiserConfig, FeaturiserError, make_featuriser
+
+    try:
+        ds = Dataset.open(dataset)
+        config = FeaturiserConfig(seed=seed, weights=weights)
+        built = {name: make_featuriser(name, config) for name in featurisers}
+        results = classify_table(ds, built, n_train, n_test, seed)
+    except (DatasetError, FeaturiserError, ValueError) as e:
+        print(f"ERROR {e}")
+        return 1
+    out.mkdir(parents=True, exist_ok=True)
+    table = markdown_table(results)
+    atomic_write_text(out / "table.md", table)
+    atomic_write_text(out / "metrics.json", json.dumps(results, indent=1) + "\n")
+    print(table)
+    print(f"wrote {out / 'table.md'}")
+    return 0
+
+
+def tsne(
+    dataset: tyro.conf.Positional[Path],
+    models: tuple[Path, ...],
+    n_images: int = 50,
+    n_pixels: int = 400,
+    out: Path = Path("results/tsne"),
+    seed: int = 0,
+) -> int:
+    """TSNE of on-object descriptors per model, coloured by category and by instance.
+
+    Args:
+        dataset: Dataset with labelled single-object sequences.
+        models: Trained runs or checkpoints (e.g. DON, DON+GT, DON+Hard, DON+Soft).
+        n_images: Images sampled per model.
+        n_pixels: On-object pixels sampled per image.
+        out: Folder for one PNG per model and tsne_all.png side by side.
+        seed: Seed of the samples and TSNE.
+    """
+    from cadon_viz.data import Dataset, DatasetError
+    from cadon_viz.eval.tsne import embed, plot_tsne, sample_pixels
+    from cadon_viz.model.infer import DescriptorModel
+
+    try:
+        ds = Dataset.open(dataset)
+        loaded = [(p, DescriptorModel.load(p)) for p in models]
+    except (DatasetError, FileNotFoundError, ValueError) as e:
+        print(f"ERROR {e}")
+        return 1
+    panels = []
+    for path, model in loaded:
+        name = _model_name(path, model.meta)
+        sample = sample_pixels(ds, model, n_images, n_pixels, seed)
+        xy = embed(sample.descriptors, seed)
+        panels.append((name, xy, sample))
+        safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in name)
+        print(f"wrote {plot_tsne([panels[-1]], out / f'tsne_{safe}.png')}")
+    if panels:
+        print(f"wrote {plot_tsne(panels, out / 'tsne_all.png')}")
+    return 0
