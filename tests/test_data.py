@@ -134,3 +134,16 @@ def test_missing_camera_matrix_field(tmp_path):
     layout.camera_info_path(d).write_text("image_width: 80\nimage_height: 60\n")
     with pytest.raises(DatasetError, match="camera_matrix"):
         _ = Dataset.open(tmp_path).scenes[0].camera
+
+
+def test_split_round_trip_and_training_sequences(tmp_path):
+    write_sphere_scene(tmp_path / "a", n_frames=1)
+    d = write_sphere_scene(tmp_path / "b", n_frames=1)
+    meta = SceneMeta(objects=(ObjectInfo(1, "s", "sphere"),), split="test")
+    layout.atomic_write_yaml(layout.scene_meta_path(d), meta.to_dict())
+    ds = Dataset.open(tmp_path)
+    assert ds.scene("b").meta.split == "test"
+    assert [s.name for s in ds.training_sequences()] == ["a"]
+    layout.atomic_write_yaml(layout.scene_meta_path(d), {"split": "val"})
+    with pytest.raises(DatasetError, match="split must be train or test"):
+        _ = Dataset.open(tmp_path).scene("b").meta

@@ -25,6 +25,7 @@ from cadon_viz.data import layout
 from cadon_viz.data.errors import DatasetError
 
 SceneKind = Literal["single_object", "multi_object"]
+Split = Literal["train", "test"]
 SCHEMA_VERSION = 1
 
 
@@ -55,15 +56,20 @@ class SceneMeta:
         mesh: TSDF mesh path relative to the scene folder, once reconstructed.
         ground_truth: Free-form simulation ground truth (object poses, sizes,
             keypoint file), present only for generated data.
+        split: ``train`` (default) or ``test``: test scenes (held-out instances) are never
+            used for training or for the similarity graph.
     """
 
     kind: SceneKind = "single_object"
     objects: tuple[ObjectInfo, ...] = ()
     mesh: str | None = None
     ground_truth: dict[str, Any] | None = None
+    split: Split = "train"
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"schema_version": SCHEMA_VERSION, "kind": self.kind}
+        if self.split != "train":
+            out["split"] = self.split
         out["objects"] = [
             {k: v for k, v in vars(o).items() if v is not None and v is not False}
             for o in self.objects
@@ -81,6 +87,9 @@ class SceneMeta:
         kind = data.get("kind", "single_object")
         if kind not in ("single_object", "multi_object"):
             raise DatasetError(path, f"kind must be single_object or multi_object, not {kind!r}")
+        split = data.get("split", "train")
+        if split not in ("train", "test"):
+            raise DatasetError(path, f"split must be train or test, not {split!r}")
         objects = []
         for i, o in enumerate(data.get("objects") or []):
             if not isinstance(o, dict) or "instance_id" not in o:
@@ -101,6 +110,7 @@ class SceneMeta:
             objects=tuple(objects),
             mesh=data.get("mesh"),
             ground_truth=data.get("ground_truth"),
+            split=split,
         )
 
 
@@ -290,6 +300,11 @@ class Dataset:
 
     def by_kind(self, kind: SceneKind) -> list[Scene]:
         return [s for s in self.scenes if s.meta.kind == kind]
+
+    def training_sequences(self) -> list[Scene]:
+        """Single-object sequences of the training split (what training and the graph use)."""
+        return [s for s in self.scenes
+                if s.meta.kind == "single_object" and s.meta.split == "train" and len(s) > 0]
 
     def __iter__(self) -> Iterator[Scene]:
         return iter(self.scenes)
