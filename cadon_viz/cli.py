@@ -21,6 +21,7 @@ COMMANDS: dict[str, Any] = {
     "serve": "cadon_viz.viz.commands:serve",
     "generate": "cadon_viz.sim.commands:generate",
     "graph": "cadon_viz.graph.commands:graph",
+    "benchmark": "cadon_viz.eval.commands:benchmark",
     "eval": {
         "correspondence": "cadon_viz.eval.commands:correspondence",
         "classify": "cadon_viz.eval.commands:classify",

@@ -2,7 +2,7 @@
 
 Training images come from training sequences, test images from *unseen
 sequences of known instances* (for every object instance with two or more
-sequences, its last sequence is held out). K-means is fitted on the training
+training-split sequences, its last sequence is held out). K-means is fitted on the training
 features with K = number of categories and K = number of instance classes;
 clusters are mapped to labels by the Hungarian assignment on the training set
 and the mapping is scored on the test set (accuracy), alongside NMI and ARI.
@@ -31,7 +31,7 @@ def held_out_split(dataset: Dataset) -> Split:
         ValueError: when no instance has a second sequence, or sequences lack labels.
     """
     by_object: dict[str, list[Scene]] = {}
-    for scene in dataset.by_kind("single_object"):
+    for scene in dataset.training_sequences():
         objects = scene.meta.objects
         if not objects or objects[0].object is None or objects[0].category is None:
             raise ValueError(f"{scene.path}: classification needs object and category labels "

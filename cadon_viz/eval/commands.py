@@ -170,3 +170,33 @@ def tsne(
     if panels:
         print(f"wrote {plot_tsne(panels, out / 'tsne_all.png')}")
     return 0
+
+
+def benchmark(
+    dataset: tyro.conf.Positional[Path],
+    out: Path = Path("keypoints.json"),
+    frames_per_scene: int = 4,
+) -> int:
+    """Writes keypoints.json from simulated ground truth (held-out sequences + clutter scenes).
+
+    Args:
+        dataset: A generated dataset (`cadon-viz generate`).
+        out: The keypoints.json to write.
+        frames_per_scene: Frames taken per scene, evenly spread.
+    """
+    from cadon_viz.data import Dataset, DatasetError
+    from cadon_viz.eval.benchmark import build_benchmark
+    from cadon_viz.eval.keypoints import save_keypoints
+    from cadon_viz.eval.pairs import evaluation_pairs
+
+    try:
+        content = build_benchmark(Dataset.open(dataset), frames_per_scene)
+        save_keypoints(out, content)
+    except DatasetError as e:
+        print(f"ERROR {e}")
+        return 1
+    single = len(evaluation_pairs(content, "single_object"))
+    multi = len(evaluation_pairs(content, "multi_object"))
+    print(f"wrote {out}: {len(content.images)} images, {len(content.keypoints)} keypoints, "
+          f"{single} single-object and {multi} multi-object evaluation pairs")
+    return 0
