@@ -1,0 +1,309 @@
+"""Scene plans and their capture: single-object sequences, clutter scenes, ground truth.
+
+A :class:`ScenePlan` is drawn from a random generator seeded by (dataset seed,
+scene index) only, and every frame is rendered from the world state the plan
+fixes, so a scene comes out the same whether it is written in one go or
+resumed after a kill. Frames are committed by
+:class:`cadon_viz.data.SceneWriter`; committed frames are skipped on resume.
+
+Keypoint file (``layout.keypoints_path(scene)``, yaml, written atomically once
+every frame is committed)::
+
+    format: cadon_viz.sim.keypoints/1
+    categories:                  # category -> keypoint -> canonical [x, y, z]
+      can: {top_rim_front: [1.0, 0.0, 1.0], ...}
+    instances:                   # instance id -> labels
+      1: {object: can_01, category: can}
+    frames:                      # frame index -> instance id -> keypoint
+      0:
+        1: {top_rim_front: [u, v, z, visible], ...}
+
+``u, v`` are pixel coordinates (``cadon_viz.geometry`` convention), ``z`` the
+keypoint's depth in the camera, ``visible`` whether the depth image confirms it
+(:func:`cadon_viz.geometry.visible_in`) and the pixel belongs to the instance.
+Depth used for visibility is the millimetre depth as written to disk.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cadon_viz.data import ObjectInfo, SceneMeta, SceneWriter, layout
+from cadon_viz.sim import maths
+from cadon_viz.sim.objects import ObjectAsset, ObjectSet
+from cadon_viz.sim.world import World
+
+KEYPOINT_FORMAT = "cadon_viz.sim.keypoints/1"
+
+
+@dataclass(frozen=True, eq=False)
+class Placement:
+    """An object instance in a scene."""
+
+    instance_id: int
+    asset: ObjectAsset
+    T_world_object: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class ScenePlan:
+    """Everything random about one scene, fixed before anything is rendered.
+
+    Attributes:
+        name: Scene folder name.
+        kind: ``single_object`` or ``multi_object``.
+        placements: Instances and their poses.
+        candidates: Desired camera poses, tried in order; unreachable ones skipped.
+        frames: Number of frames wanted.
+        light: Light direction.
+        table_rgba: Table tint.
+    """
+
+    name: str
+    kind: str
+    placements: tuple[Placement, ...]
+    candidates: tuple[np.ndarray, ...]
+    frames: int
+    light: tuple[float, float, float]
+    table_rgba: tuple[float, float, float, float]
+
+
+def _rest_rotation(rng: np.random.Generator, objects: ObjectSet, asset: ObjectAsset) -> np.ndarray:
+    if asset.category is None:
+        rest = np.eye(3)
+    else:
+        options = objects.categories[asset.category].rest_poses
+        weights = np.array([w for _, w in options])
+        rest = options[rng.choice(len(options), p=weights / weights.sum())][0]
+    return maths.rot_z(rng.uniform(-np.pi, np.pi)) @ rest
+
+
+def _extent(vertices: np.ndarray) -> float:
+    return float(np.ptp(vertices, axis=0).max())
+
+
+def _looks(rng: np.random.Generator) -> tuple[tuple, tuple]:
+    az, el = rng.uniform(-np.pi, np.pi), rng.uniform(np.deg2rad(35), np.deg2rad(80))
+    light = (float(np.cos(el) * np.cos(az)), float(np.cos(el) * np.sin(az)), float(np.sin(el)))
+    tint = tuple(float(x) for x in rng.uniform(0.75, 1.0, size=3)) + (1.0,)
+    return light, tint
+
+
+def plan_sequence(name: str, asset: ObjectAsset, objects: ObjectSet, frames: int,
+                  rng: np.random.Generator, table_z: float, azimuth_center: float) -> ScenePlan:
+    """One instance in a random resting pose, cameras on a hemisphere around it."""
+    R = _rest_rotation(rng, objects, asset)
+    xy = rng.uniform(-0.05, 0.05, size=2)
+    T = maths.resting_pose(asset.vertices, R, xy, table_z)
+    e = _extent(asset.vertices)
+    target = T[:3, 3]
+    candidates = maths.hemisphere_viewpoints(
+        rng, target, 6 * frames, (max(0.22, 1.5 * e), max(0.34, 2.4 * e)), (20.0, 80.0),
+        azimuth_center, 230.0,
+    )
+    light, tint = _looks(rng)
+    return ScenePlan(name, "single_object", (Placement(1, asset, T),), tuple(candidates), frames,
+                     light, tint)
+
+
+def plan_clutter(name: str, objects: ObjectSet, n_objects: int, n_distractors: int, frames: int,
+                 rng: np.random.Generator, table_z: float, azimuth_center: float,
+                 vertices_of) -> ScenePlan:
+    """Several instances of different categories plus distractors, packed closely.
+
+    Args:
+        vertices_of: ``asset -> (N, 3)`` vertices (bounding-box corners for URDFs).
+    """
+    by_cat = {c: v for c, v in objects.by_category().items() if v}
+    cats = list(by_cat)
+    chosen = []
+    for i in range(n_objects):
+        if i % len(cats) == 0:
+            rng.shuffle(cats)
+        pool = by_cat[cats[i % len(cats)]]
+        chosen.append(pool[rng.integers(len(pool))])
+    if objects.distractors:
+        chosen += [objects.distractors[rng.integers(len(objects.distractors))]
+                   for _ in range(n_distractors)]
+    placements, circles = [], []
+    for asset in chosen:
+        verts = vertices_of(asset)
+        for _ in range(200):
+            R = _rest_rotation(rng, objects, asset)
+            radius = maths.footprint_radius(verts, R)
+            xy = rng.uniform(-0.22, 0.22, size=2)
+            if all(np.linalg.norm(xy - c) > radius + r + 0.005 for c, r in circles):
+                break
+        else:
+            continue  # no room left for this one
+        circles.append((xy, radius))
+        T = maths.resting_pose(verts, R, xy, table_z)
+        placements.append(Placement(len(placements) + 1, asset, T))
+    centre = np.mean([p.T_world_object[:3, 3] for p in placements], axis=0)
+    candidates = maths.hemisphere_viewpoints(
+        rng, centre, 6 * frames, (0.45, 0.7), (25.0, 75.0), azimuth_center, 200.0,
+        target_jitter=0.03,
+    )
+    light, tint = _looks(rng)
+    return ScenePlan(name, "multi_object", tuple(placements), tuple(candidates), frames, light,
+                     tint)
+
+
+# --------------------------------------------------------------------------- capture
+
+
+@dataclass(frozen=True)
+class CameraSpec:
+    """Image size and intrinsics of the hand camera."""
+
+    K: np.ndarray
+    width: int
+    height: int
+
+
+def _meta(plan: ScenePlan, n_frames: int, renderer: str, extra: dict[str, Any]) -> SceneMeta:
+    infos, gt_objects = [], {}
+    for p in plan.placements:
+        a = p.asset
+        infos.append(ObjectInfo(p.instance_id, a.name, a.category, a.category is None))
+        entry: dict[str, Any] = {"T_world_object": np.round(p.T_world_object, 12).tolist()}
+        if a.category is not None:
+            entry["half_size"] = [float(x) for x in a.half_size]
+            entry["size"] = [float(2 * x) for x in a.half_size]
+        gt_objects[p.instance_id] = entry
+    gt = {
+        **extra,
+        "frames": int(n_frames),
+        "renderer": renderer,
+        "canonical": "object-frame point / half_size; object frame centred on its bounding box",
+        "keypoints": str(layout.keypoints_path(Path(".")).as_posix()),
+        "objects": gt_objects,
+    }
+    return SceneMeta(kind=plan.kind, objects=tuple(infos), ground_truth=gt)
+
+
+def scene_complete(scene_dir: Path) -> bool:
+    """Whether a generated scene has every planned frame and its keypoint file."""
+    meta_file, kp_file = layout.scene_meta_path(scene_dir), layout.keypoints_path(scene_dir)
+    pose_file = layout.pose_data_path(scene_dir)
+    if not (meta_file.is_file() and kp_file.is_file() and pose_file.is_file()):
+        return False
+    try:
+        wanted = int(layout.read_yaml(meta_file)["ground_truth"]["frames"])
+        have = len(layout.read_pose_data(pose_file))
+        kp_frames = len(layout.read_yaml(kp_file)["frames"])
+    except (KeyError, TypeError, ValueError, layout.DatasetError):
+        return False
+    return have == wanted == kp_frames
+
+
+class _FrameTruth:
+    """Per-frame ground truth of one scene: instance ids, canonical coords, keypoints."""
+
+    def __init__(self, plan: ScenePlan, bodies: dict[int, int], objects: ObjectSet):
+        self.lut = np.zeros(max(bodies) + 2, dtype=np.int32)
+        for body, instance in bodies.items():
+            self.lut[body + 1] = instance
+        self.canon = {p.instance_id: (p.T_world_object, p.asset.half_size)
+                      for p in plan.placements if p.asset.category is not None}
+        self.keypoints = {
+            p.instance_id: (list(kps), np.array(list(kps.values()), dtype=np.float64))
+            for p in plan.placements if p.asset.category is not None
+            for kps in [objects.categories[p.asset.category].keypoints]
+        }
+
+    def instances(self, seg: np.ndarray) -> np.ndarray:
+        inside = (seg >= -1) & (seg < len(self.lut) - 1)
+        return np.where(inside, self.lut[np.clip(seg + 1, 0, len(self.lut) - 1)], 0)
+
+    def frame_keypoints(self, K, T_world_camera, depth_q, ids) -> dict[int, dict[str, list]]:
+        out = {}
+        for instance_id, (names, canon) in self.keypoints.items():
+            T_obj, half = self.canon[instance_id]
+            uv, z, vis = maths.project_keypoints(canon, T_obj, half, K, T_world_camera, depth_q,
+                                                 ids, instance_id)
+            out[instance_id] = {
+                n: [round(float(uv[i, 0]), 3), round(float(uv[i, 1]), 3),
+                    round(float(z[i]), 5), bool(vis[i])]
+                for i, n in enumerate(names)
+            }
+        return out
+
+
+def capture_scene(world: World, plan: ScenePlan, objects: ObjectSet, scene_dir: Path,
+                  camera: CameraSpec, extra_meta: dict[str, Any] | None = None,
+                  on_frame=None) -> int:
+    """Renders and writes one scene, skipping frames already committed.
+
+    Args:
+        world: The pybullet world (reset here).
+        plan: What to capture.
+        objects: The object set (for categories and keypoints).
+        scene_dir: Output scene folder.
+        camera: Intrinsics and image size.
+        extra_meta: Merged into ``scene.yaml``'s ground truth (e.g. generator settings).
+        on_frame: Called once per frame written or found done.
+
+    Returns:
+        Number of frames in the scene.
+    """
+    world.reset(plan.table_rgba)
+    bodies = {world.add_object(p.asset, p.T_world_object): p.instance_id
+              for p in plan.placements}
+    views = []
+    for T in plan.candidates:
+        reached = world.reach(T)
+        if reached is not None:
+            views.append(reached)
+            if len(views) == plan.frames:
+                break
+    meta = _meta(plan, len(views), world.renderer, extra_meta or {})
+    writer = SceneWriter(scene_dir, camera.K, camera.width, camera.height, meta)
+    truth = _FrameTruth(plan, bodies, objects)
+    done = writer.done
+    keypoints: dict[int, Any] = {}
+    kp_file = layout.keypoints_path(scene_dir)
+    if kp_file.is_file() and done:
+        old = layout.read_yaml(kp_file)
+        keypoints = {int(k): v for k, v in (old.get("frames") or {}).items() if int(k) in done}
+    pending: list[Future] = []
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        for index, (T_cam, q) in enumerate(views):
+            if index in done:
+                if index not in keypoints:  # committed just before a kill: rebuild from disk
+                    depth_q = layout.read_depth(layout.depth_path(scene_dir, index))
+                    ids = layout.read_instance_mask(layout.instance_mask_path(scene_dir, index))
+                    keypoints[index] = truth.frame_keypoints(camera.K, T_cam, depth_q, ids)
+                if on_frame:
+                    on_frame()
+                continue
+            world.set_arm(q)
+            rgb, depth, seg = world.render(T_cam, camera.K, camera.width, camera.height,
+                                           plan.light)
+            depth_q = maths.quantise_depth(depth)
+            ids = truth.instances(seg)
+            canonical = maths.canonical_coordinates(depth, camera.K, T_cam, ids, truth.canon)
+            keypoints[index] = truth.frame_keypoints(camera.K, T_cam, depth_q, ids)
+            while len(pending) >= 2:
+                pending.pop(0).result()
+            pending.append(pool.submit(writer.write_frame, index, rgb, depth_q, ids > 0, T_cam,
+                                       ids, canonical))
+            if on_frame:
+                pending[-1].add_done_callback(lambda _f: on_frame())
+        for f in pending:
+            f.result()
+    layout.atomic_write_yaml(kp_file, {
+        "format": KEYPOINT_FORMAT,
+        "categories": {c.name: {k: list(v) for k, v in c.keypoints.items()}
+                       for c in objects.categories.values()
+                       if any(p.asset.category == c.name for p in plan.placements)},
+        "instances": {p.instance_id: {"object": p.asset.name, "category": p.asset.category}
+                      for p in plan.placements if p.asset.category is not None},
+        "frames": {i: keypoints[i] for i in sorted(keypoints)},
+    })
+    return len(views)

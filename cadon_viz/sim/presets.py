@@ -1,0 +1,197 @@
+"""Dataset presets and :func:`generate_dataset`, the entry point other stages call.
+
+Example:
+    >>> from cadon_viz.sim.presets import generate_dataset       # doctest: +SKIP
+    >>> generate_dataset("data/demo", preset="demo", seed=0)     # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cadon_viz.geometry import intrinsics_from_fov
+from cadon_viz.sim import capture, objects
+from cadon_viz.sim.world import World, WorldConfig
+
+
+@dataclass(frozen=True)
+class Preset:
+    """Size and content of a generated dataset.
+
+    Attributes:
+        name: Preset name.
+        categories: Procedural categories (ignored for user mesh sets).
+        per_category: Instance classes per procedural category.
+        sequences: Single-object sequences (instances are cycled through).
+        frames: Frames per sequence.
+        clutter_scenes: Multi-object test scenes.
+        clutter_frames: Frames per clutter scene.
+        clutter_objects: Category instances per clutter scene.
+        clutter_distractors: Distractors per clutter scene.
+        width: Image width.
+        height: Image height.
+        hfov_deg: Horizontal field of view.
+    """
+
+    name: str
+    categories: tuple[str, ...] = ("can", "book", "mug")
+    per_category: int = 4
+    sequences: int = 12
+    frames: int = 10
+    clutter_scenes: int = 3
+    clutter_frames: int = 8
+    clutter_objects: int = 4
+    clutter_distractors: int = 2
+    width: int = 160
+    height: int = 120
+    hfov_deg: float = 60.0
+
+
+PRESETS: dict[str, Preset] = {
+    "demo": Preset("demo"),
+    "tiny": Preset("tiny", categories=("can", "mug"), per_category=2, sequences=2, frames=3,
+                   clutter_scenes=1, clutter_frames=2, clutter_objects=2, clutter_distractors=1,
+                   width=64, height=48),
+    "cans-books": Preset("cans-books", categories=("can", "book"), per_category=4, sequences=30,
+                         frames=24, clutter_scenes=10, clutter_frames=10, clutter_objects=5,
+                         clutter_distractors=2, width=640, height=480),
+}
+
+
+def get_preset(name: str, width: int | None = None, height: int | None = None) -> Preset:
+    """A preset by name, optionally at another resolution.
+
+    Raises:
+        ValueError: for an unknown name or a non-positive size.
+    """
+    if name not in PRESETS:
+        raise ValueError(f"unknown preset {name!r}; choose from {', '.join(PRESETS)}")
+    preset = PRESETS[name]
+    if width is not None or height is not None:
+        w = width if width is not None else round((height or preset.height) * 4 / 3)
+        h = height if height is not None else round(w * 3 / 4)
+        if w <= 0 or h <= 0:
+            raise ValueError(f"image size must be positive, got {w}x{h}")
+        preset = replace(preset, width=int(w), height=int(h))
+    return preset
+
+
+def scene_rng(seed: int, index: int) -> np.random.Generator:
+    """The random generator of scene ``index`` (independent of every other scene)."""
+    return np.random.default_rng([int(seed), int(index), 0xCAD0])
+
+
+def plan_dataset(preset: Preset, object_set: objects.ObjectSet, seed: int, world: World
+                 ) -> list[capture.ScenePlan]:
+    """Every scene of a dataset, in order: sequences, then clutter scenes."""
+    cfg = world.config
+    azimuth = float(np.arctan2(cfg.robot_xy[1], cfg.robot_xy[0]))  # from object to robot
+    plans = []
+    groups = list(object_set.by_category().values())
+    order = [g[k] for k in range(max(map(len, groups))) for g in groups if k < len(g)]
+    for i in range(preset.sequences):
+        asset = order[i % len(order)]
+        plans.append(capture.plan_sequence(
+            f"seq_{i:03d}_{asset.name}", asset, object_set, preset.frames, scene_rng(seed, i),
+            cfg.table_z, azimuth))
+
+    def vertices_of(asset):
+        return world.urdf_box(asset) if asset.is_urdf else asset.vertices
+
+    for j in range(preset.clutter_scenes):
+        plans.append(capture.plan_clutter(
+            f"clutter_{j:03d}", object_set, preset.clutter_objects, preset.clutter_distractors,
+            preset.clutter_frames, scene_rng(seed, 10_000 + j), cfg.table_z, azimuth,
+            vertices_of))
+    return plans
+
+
+def generate_dataset(
+    out: Path | str,
+    preset: str = "demo",
+    seed: int = 0,
+    width: int | None = None,
+    height: int | None = None,
+    meshes: Path | str | None = None,
+    categories: Path | str | None = None,
+    renderer: str = "auto",
+    progress: bool | Callable[[int, int], None] = True,
+) -> dict[str, Any]:
+    """Generates (or resumes) a simulated dataset in the Dense Object Nets layout.
+
+    Args:
+        out: Dataset folder; scenes already complete are skipped, partial ones resumed.
+        preset: Preset name (see :data:`PRESETS`).
+        seed: Random seed; the same seed gives byte-identical images.
+        width: Image width (default: the preset's).
+        height: Image height (default: the preset's).
+        meshes: User object folder (YCB layout); needs ``categories``.
+        categories: Categories yaml of a user object set.
+        renderer: ``auto``, ``egl`` or ``tiny``.
+        progress: Show a tqdm bar (True), stay silent (False), or call
+            ``progress(done, total)`` after each frame.
+
+    Returns:
+        Summary: ``scenes``, ``frames``, ``skipped`` (complete scenes) and ``renderer``.
+
+    Raises:
+        DatasetError: for a missing mesh folder or a malformed categories file.
+        ValueError: for an unknown preset or bad sizes.
+    """
+    p = get_preset(preset, width, height)
+    if (meshes is None) != (categories is None):
+        raise ValueError("--meshes and --categories go together")
+    out = Path(out)
+    K = intrinsics_from_fov(p.width, p.height, p.hfov_deg)
+    camera = capture.CameraSpec(K, p.width, p.height)
+    extra = {"generator": {"preset": p.name, "seed": int(seed), "width": p.width,
+                           "height": p.height}}
+    with tempfile.TemporaryDirectory(prefix="cadon-sim-") as cache, \
+            World(WorldConfig(), renderer) as world:
+        if meshes is not None:
+            object_set = objects.mesh_set(Path(meshes), Path(categories))
+            extra["generator"]["meshes"] = str(meshes)
+        else:
+            object_set = objects.procedural_set(Path(cache), p.categories, p.per_category)
+        plans = plan_dataset(p, object_set, seed, world)
+        total = sum(plan.frames for plan in plans)
+        bar, callback = None, None
+        if progress is True:
+            from tqdm import tqdm
+
+            bar = tqdm(total=total, desc="generate", unit="frame")
+            callback = bar.update
+        elif callable(progress):
+            counter = {"n": 0}
+
+            def callback(n: int = 1) -> None:
+                counter["n"] += n
+                progress(counter["n"], total)
+
+        frames = skipped = 0
+        try:
+            for plan in plans:
+                scene_dir = out / plan.name
+                if capture.scene_complete(scene_dir):
+                    n = len(capture.layout.read_pose_data(capture.layout.pose_data_path(scene_dir)))
+                    skipped += 1
+                    if callback:
+                        callback(plan.frames)
+                    frames += n
+                    continue
+                n = capture.capture_scene(world, plan, object_set, scene_dir, camera, extra,
+                                          on_frame=(lambda: callback(1)) if callback else None)
+                if callback and n < plan.frames:
+                    callback(plan.frames - n)  # unreachable viewpoints
+                frames += n
+        finally:
+            if bar is not None:
+                bar.close()
+        return {"scenes": len(plans), "frames": frames, "skipped": skipped,
+                "renderer": world.renderer, "out": str(out)}
