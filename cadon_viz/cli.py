@@ -16,6 +16,7 @@ import tyro
 
 # name -> "module:function"; nested groups (``cadon-viz eval ...``) are dicts.
 COMMANDS: dict[str, Any] = {
+    "demo": "cadon_viz.demo:demo",
     "check": "cadon_viz.data.commands:check",
     "reconstruct": "cadon_viz.recon.commands:reconstruct",
     "serve": "cadon_viz.viz.commands:serve",

@@ -1,0 +1,76 @@
+"""``cadon-viz demo``: the embedded default behind README's first command.
+
+Generates the ``demo`` dataset if it is missing (deterministic; resumes a
+partial one), reconstructs its TSDF meshes, checks it, and serves the browser
+app with the checkpoints shipped in ``checkpoints/``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def shipped_checkpoints(folder: Path) -> list[Path]:
+    """The model checkpoints (``*.safetensors`` with a ``.json`` card) in ``folder``, sorted."""
+    if not folder.is_dir():
+        return []
+    return sorted(p for p in folder.glob("*.safetensors") if p.with_suffix(".json").is_file())
+
+
+def prepare_demo(data: Path, preset: str = "demo", seed: int = 0, progress: bool = True) -> int:
+    """Generates (if needed), reconstructs and checks the demo dataset; returns problem count."""
+    from cadon_viz.data import Dataset
+    from cadon_viz.data.check import check_dataset
+    from cadon_viz.recon.tsdf import reconstruct_scene
+    from cadon_viz.sim.presets import generate_dataset
+
+    summary = generate_dataset(data, preset=preset, seed=seed, progress=progress)
+    print(f"dataset {data}: {summary['scenes']} scenes ({summary['skipped']} already complete)")
+    dataset = Dataset.open(data)
+    todo = [s for s in dataset if s.mesh_path is None]
+    if todo:
+        from tqdm import tqdm
+
+        for scene in tqdm(todo, desc="reconstruct", unit="scene", disable=not progress):
+            reconstruct_scene(scene)
+    problems = check_dataset(data, progress=False)
+    for p in problems:
+        print(f"ERROR {p}")
+    print(f"check: {len(problems)} problem(s)" if problems else "check: OK")
+    return len(problems)
+
+
+def demo(
+    data: Path = Path("data/demo"),
+    checkpoints: Path = REPO / "checkpoints",
+    host: str = "127.0.0.1",
+    port: int = 8080,
+    seed: int = 0,
+    preset: str = "demo",
+    serve: bool = True,
+) -> int:
+    """Runs the embedded default: demo data (generated once), TSDF meshes, shipped models, app.
+
+    Args:
+        data: Where the demo dataset lives (generated there if missing).
+        checkpoints: Folder of shipped checkpoints (DON, DON+Soft) to load.
+        host: Interface the app binds (localhost by default).
+        port: TCP port of the app.
+        seed: Seed of the demo dataset.
+        preset: Dataset preset (demo; tiny for a quick look).
+        serve: Start the browser app after preparing the data (--no-serve: prepare only).
+    """
+    if prepare_demo(data, preset, seed):
+        return 1
+    models = shipped_checkpoints(checkpoints)
+    print(f"models: {', '.join(p.stem for p in models) or 'none shipped'}")
+    if not serve:
+        return 0
+    from cadon_viz.viz.commands import serve as serve_app
+
+    graph = checkpoints / "graph_demo.npz"
+    return serve_app(
+        data, models=models, host=host, port=port, graph=graph if graph.is_file() else None
+    )
