@@ -1,0 +1,216 @@
+"""The browser app: one :class:`viser.ViserServer`, one session per connected client.
+
+Shared, read-mostly state lives in :class:`AppContext` (the dataset, the
+models, the frame and descriptor caches, meshes, the graph, the TSNE
+results), each cache behind its own lock. Everything a client selects lives
+in its :class:`ClientSession`, kept in a dict keyed by client id under
+:attr:`App._lock`; a client's scene nodes and GUI are client-scoped, so two
+browsers never see each other's selections.
+
+Example:
+    >>> app = App(AppContext.create(Dataset.open("data/demo"), standin_models()))  # doctest: +SKIP
+    >>> app.wait()                                                                # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from cadon_viz.data.scene import Dataset
+from cadon_viz.viz.cache import DescriptorCache, FrameCache, FrameKey
+from cadon_viz.viz.models import NamedModel
+
+if TYPE_CHECKING:
+    import viser
+
+    from cadon_viz.recon.tsdf import Mesh
+    from cadon_viz.viz.rerun_export import RerunLog
+
+PANELS = ("Scenes", "Match", "TSNE", "Graph")
+
+
+@dataclass(eq=False)
+class AppContext:
+    """State shared by every client.
+
+    Attributes:
+        dataset: The dataset being browsed.
+        models: Loaded models, in display order.
+        frames: Decoded frames.
+        descriptors: Descriptor images per (frame, model).
+        graph: The similarity graph, if one was given.
+        rerun: Where what the app shows is also logged, if asked.
+    """
+
+    dataset: Dataset
+    models: list[NamedModel]
+    frames: FrameCache
+    descriptors: DescriptorCache
+    graph: Any = None
+    rerun: RerunLog | None = None
+    _meshes: dict[str, Mesh | None] = field(default_factory=dict)
+    _mesh_lock: threading.Lock = field(default_factory=threading.Lock)
+    tsne_results: dict[str, Any] = field(default_factory=dict)
+    tsne_lock: threading.Lock = field(default_factory=threading.Lock)
+
+    @staticmethod
+    def create(
+        dataset: Dataset, models: list[NamedModel], graph: Any = None,
+        rerun: RerunLog | None = None,
+    ) -> AppContext:
+        frames = FrameCache(dataset)
+        return AppContext(dataset, models, frames, DescriptorCache(frames, models), graph, rerun)
+
+    def frame_keys(self) -> list[FrameKey]:
+        """Every frame of the dataset as ``(scene, index)``."""
+        return [(s.name, i) for s in self.dataset for i in s.indices]
+
+    def mesh(self, scene: str) -> Mesh | None:
+        """The scene's TSDF mesh read once (None if it has not been reconstructed)."""
+        with self._mesh_lock:
+            if scene not in self._meshes:
+                from cadon_viz.recon.tsdf import read_ply
+
+                path = self.dataset.scene(scene).mesh_path
+                self._meshes[scene] = read_ply(path) if path is not None else None
+            return self._meshes[scene]
+
+
+class ClientSession:
+    """Everything one browser tab selected, and its panels."""
+
+    def __init__(self, app: App, client: viser.ClientHandle):
+        from cadon_viz.viz.panels.graph import GraphPanel
+        from cadon_viz.viz.panels.match import MatchPanel
+        from cadon_viz.viz.panels.scenes import ScenesPanel
+        from cadon_viz.viz.panels.tsne import TsnePanel
+
+        self.app = app
+        self.client = client
+        self.lock = threading.RLock()
+        self.active = ""
+        ctx = app.ctx
+        switch = client.gui.add_button_group("Panel", options=list(PANELS))
+        switch.on_click(lambda event: self.show(str(event.target.value)))
+        self.panels = {
+            "Scenes": ScenesPanel(ctx, client),
+            "Match": MatchPanel(ctx, client),
+            "TSNE": TsnePanel(ctx, client),
+            "Graph": GraphPanel(ctx, client, on_open_scene=self.open_scene),
+        }
+        self.show("Scenes")
+
+    @property
+    def scenes(self):
+        return self.panels["Scenes"]
+
+    @property
+    def match(self):
+        return self.panels["Match"]
+
+    @property
+    def tsne(self):
+        return self.panels["TSNE"]
+
+    @property
+    def graph(self):
+        return self.panels["Graph"]
+
+    def show(self, name: str) -> None:
+        """Shows one panel (its GUI folder and scene nodes) and hides the others."""
+        if name not in self.panels:
+            raise ValueError(f"unknown panel {name!r}; choose one of {PANELS}")
+        with self.lock:
+            self.active = name
+            for key, panel in self.panels.items():
+                panel.set_visible(key == name)
+            self.panels[name].on_show()
+
+    def open_scene(self, scene: str) -> None:
+        """Switches to the Scenes panel on ``scene``."""
+        self.scenes.select_scene(scene)
+        self.show("Scenes")
+
+
+class App:
+    """The viser server and its client sessions.
+
+    Args:
+        ctx: Shared state.
+        host: Interface to bind (localhost unless asked otherwise).
+        port: TCP port.
+    """
+
+    def __init__(self, ctx: AppContext, host: str = "127.0.0.1", port: int = 8080):
+        import viser
+
+        self.ctx = ctx
+        self._lock = threading.Lock()
+        self._sessions: dict[int, ClientSession] = {}
+        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        self.server.gui.configure_theme(control_width="large", dark_mode=False)
+        self.server.scene.set_up_direction("+z")
+        self.server.on_client_connect(self._connect)
+        self.server.on_client_disconnect(self._disconnect)
+        if ctx.rerun is not None:
+            ctx.rerun.log_dataset(ctx)
+
+    @property
+    def port(self) -> int:
+        return self.server.get_port()
+
+    @property
+    def url(self) -> str:
+        return f"http://{self.server.get_host()}:{self.port}"
+
+    def _connect(self, client: viser.ClientHandle) -> None:
+        session = ClientSession(self, client)
+        with self._lock:
+            self._sessions[client.client_id] = session
+
+    def _disconnect(self, client: viser.ClientHandle) -> None:
+        with self._lock:
+            self._sessions.pop(client.client_id, None)
+
+    def sessions(self) -> dict[int, ClientSession]:
+        """A snapshot of the connected sessions, by client id."""
+        with self._lock:
+            return dict(self._sessions)
+
+    def wait_for_sessions(self, n: int, timeout: float = 30.0) -> list[ClientSession]:
+        """Blocks until at least ``n`` clients are connected and set up."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            sessions = self.sessions()
+            if len(sessions) >= n:
+                return [sessions[k] for k in sorted(sessions)]
+            time.sleep(0.05)
+        raise TimeoutError(f"{n} client(s) did not connect within {timeout} s")
+
+    def wait(self) -> None:
+        """Serves until interrupted."""
+        try:
+            while True:
+                time.sleep(1.0)
+        except KeyboardInterrupt:
+            pass
+        finally:
+            self.stop()
+
+    def stop(self) -> None:
+        self.server.stop()
+        if self.ctx.rerun is not None:
+            self.ctx.rerun.close()
+
+
+def find_graph(paths: list[Path]) -> Path | None:
+    """The first ``graph.npz`` inside the given run folders, if any."""
+    for p in paths:
+        candidate = Path(p) / "graph.npz" if Path(p).is_dir() else None
+        if candidate is not None and candidate.is_file():
+            return candidate
+    return None

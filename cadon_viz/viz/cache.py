@@ -1,0 +1,135 @@
+"""The app's shared caches: decoded frames and descriptor images, each under its own lock.
+
+A frame is read from disk once when first selected; descriptor images are
+computed once per (frame, model). Clicks only read these caches.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from cadon_viz.data.scene import Dataset
+from cadon_viz.viz.models import NamedModel
+
+FrameKey = tuple[str, int]  # (scene name, frame index)
+
+
+@dataclass(frozen=True, eq=False)
+class FrameRecord:
+    """One decoded frame held in memory.
+
+    Attributes:
+        key: ``(scene name, frame index)``.
+        rgb: ``uint8 (H, W, 3)``.
+        depth: ``float32 (H, W)`` metres.
+        mask: ``bool (H, W)`` object mask.
+        K: 3x3 intrinsics.
+        T_world_camera: 4x4 pose.
+    """
+
+    key: FrameKey
+    rgb: np.ndarray
+    depth: np.ndarray
+    mask: np.ndarray
+    K: np.ndarray
+    T_world_camera: np.ndarray
+
+    @property
+    def label(self) -> str:
+        return frame_label(self.key)
+
+
+def frame_label(key: FrameKey) -> str:
+    return f"{key[0]} / {key[1]:06d}"
+
+
+class _LRU:
+    """A small thread-safe LRU map that computes missing values once."""
+
+    def __init__(self, capacity: int):
+        self.capacity = capacity
+        self._items: OrderedDict = OrderedDict()
+        self._lock = threading.Lock()
+        self._compute_lock = threading.Lock()
+
+    def peek(self, key):
+        with self._lock:
+            value = self._items.get(key)
+            if value is not None:
+                self._items.move_to_end(key)
+            return value
+
+    def get_or_compute(self, key, compute):
+        value = self.peek(key)
+        if value is not None:
+            return value
+        with self._compute_lock:  # one computation at a time; re-check after waiting
+            value = self.peek(key)
+            if value is None:
+                value = compute()
+                with self._lock:
+                    self._items[key] = value
+                    while len(self._items) > self.capacity:
+                        self._items.popitem(last=False)
+        return value
+
+    def __len__(self) -> int:
+        with self._lock:
+            return len(self._items)
+
+
+class FrameCache:
+    """Decoded frames of a dataset, read on first use."""
+
+    def __init__(self, dataset: Dataset, capacity: int = 256):
+        self.dataset = dataset
+        self._lru = _LRU(capacity)
+
+    def get(self, key: FrameKey) -> FrameRecord:
+        def load() -> FrameRecord:
+            frame = self.dataset.scene(key[0]).frame(key[1])
+            return FrameRecord(key, np.asarray(frame.rgb()), np.asarray(frame.depth()),
+                               np.asarray(frame.mask()), np.asarray(frame.K),
+                               np.asarray(frame.T_world_camera))
+
+        return self._lru.get_or_compute(key, load)
+
+    def peek(self, key: FrameKey) -> FrameRecord | None:
+        return self._lru.peek(key)
+
+
+class DescriptorCache:
+    """``(D, H, W)`` float32 CPU descriptor images per (frame, model name).
+
+    ``get`` runs the network on a miss; ``peek`` never does (the click path
+    uses only ``peek``).
+    """
+
+    def __init__(self, frames: FrameCache, models: list[NamedModel], capacity: int = 96):
+        self.frames = frames
+        self.models = {m.name: m for m in models}
+        self._lru = _LRU(capacity)
+        self.computed = 0  # network runs so far, for tests
+
+    def get(self, key: FrameKey, model: str) -> torch.Tensor:
+        def compute() -> torch.Tensor:
+            rgb = self.frames.get(key).rgb
+            out = self.models[model].model.describe(rgb[None])[0]
+            self.computed += 1
+            return out.detach().to("cpu", torch.float32).contiguous()
+
+        return self._lru.get_or_compute((key, model), compute)
+
+    def peek(self, key: FrameKey, model: str) -> torch.Tensor | None:
+        return self._lru.peek((key, model))
+
+    def warm(self, keys: list[FrameKey]) -> None:
+        """Computes every model's descriptors for these frames (selection time, not click)."""
+        for key in keys:
+            for name in self.models:
+                self.get(key, name)

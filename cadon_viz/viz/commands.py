@@ -1,0 +1,71 @@
+"""``cadon-viz serve``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import tyro
+
+
+def serve(
+    dataset: tyro.conf.Positional[Path],
+    models: list[Path] = [],  # noqa: B006 - tyro reads the default; it is never mutated
+    host: str = "127.0.0.1",
+    port: int = 8080,
+    rerun: Path | None = None,
+    graph: Path | None = None,
+    standins: bool = False,
+    device: str | None = None,
+) -> int:
+    """Serves the browser app over a dataset and trained runs (localhost by default).
+
+    Panels: Scenes (TSDF mesh, camera frustums, a frame's point cloud and mask),
+    Match (click a source pixel, see every model's best match in every target),
+    TSNE (each model's descriptors) and Graph (the similarity graph).
+
+    Args:
+        dataset: Dataset folder in the Dense Object Nets layout.
+        models: Run folders or checkpoints to compare (e.g. DON and DON+Soft).
+        host: Interface to bind; give 0.0.0.0 only to serve other machines.
+        port: TCP port.
+        rerun: Also write what the app shows to this Rerun .rrd file.
+        graph: Similarity graph .npz (default: graph.npz inside a run folder, if any).
+        standins: Add the analytic known-answer models (pixel position, colour).
+        device: Torch device for the models (default: cuda when available).
+    """
+    from cadon_viz.data import Dataset, DatasetError
+    from cadon_viz.viz.app import App, AppContext, find_graph
+    from cadon_viz.viz.models import load_models, standin_models
+
+    try:
+        ds = Dataset.open(dataset)
+    except DatasetError as e:
+        print(f"ERROR {e}")
+        return 1
+    try:
+        loaded = load_models(list(models), device=device)
+    except (OSError, ValueError, KeyError) as e:
+        print(f"ERROR could not load a model: {e}")
+        return 1
+    if standins or not loaded:
+        if not loaded:
+            print("no --models given: showing the analytic stand-in models")
+        loaded += standin_models()
+    graph_obj = None
+    graph_path = graph or find_graph(list(models))
+    if graph_path is not None:
+        from cadon_viz.graph.similarity import SimilarityGraph
+
+        try:
+            graph_obj = SimilarityGraph.load(graph_path)
+        except Exception as e:  # noqa: BLE001 - a bad graph should not stop the other panels
+            print(f"WARNING graph not shown: {e}")
+    log = None
+    if rerun is not None:
+        from cadon_viz.viz.rerun_export import RerunLog
+
+        log = RerunLog(rerun)
+    app = App(AppContext.create(ds, loaded, graph_obj, log), host=host, port=port)
+    print(f"cadon-viz serving {ds.root} at {app.url} (Ctrl+C stops)")
+    app.wait()
+    return 0

@@ -1,0 +1,70 @@
+"""One click's work, without viser: cached descriptors in, match pictures out.
+
+The maths (best match, distances, 3D point) is the model stage's
+:mod:`cadon_viz.model.infer`; this module only colours and packages it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from cadon_viz.model import infer
+from cadon_viz.viz.cache import FrameRecord
+from cadon_viz.viz.pure import draw_marker, heatmap_image
+
+
+@dataclass(frozen=True)
+class MatchResult:
+    """The best match of a source pixel in one target image, for one model.
+
+    Attributes:
+        model: Model name.
+        target: Target frame label.
+        source_uv: The clicked source pixel ``(u, v)``.
+        uv: Best-matching target pixel ``(u, v)``.
+        distance: Descriptor distance of the match.
+        point_world: The match's 3D point from the target's depth and pose
+            (the grasp point), None where the target has no depth there.
+        image: ``uint8 (H, W, 3)`` heatmap over the target with a marker at the match.
+    """
+
+    model: str
+    target: str
+    source_uv: tuple[int, int]
+    uv: tuple[int, int]
+    distance: float
+    point_world: np.ndarray | None
+    image: np.ndarray
+
+
+def match_one(
+    model: str,
+    query: torch.Tensor,
+    target: FrameRecord,
+    target_desc: torch.Tensor,
+    source_uv: tuple[int, int],
+    kernel: float,
+    alpha: float = 0.6,
+) -> MatchResult:
+    """Best match, heatmap picture and grasp point of one (target, model) pair.
+
+    Args:
+        model: Model name, carried into the result.
+        query: ``(D,)`` descriptor of the clicked source pixel.
+        target: The target frame (in memory).
+        target_desc: ``(D, H, W)`` cached descriptors of the target.
+        source_uv: The clicked pixel, carried into the result.
+        kernel: Heatmap kernel ``exp(-d / kernel)``.
+        alpha: Opacity of the heatmap over the image.
+    """
+    uv, dist = infer.best_match(query, target_desc)
+    distance = infer.distance_image(query, target_desc).numpy()
+    picture = draw_marker(heatmap_image(target.rgb, distance, kernel, alpha), uv[0], uv[1])
+    point = None
+    if uv[0] >= 0:
+        point = infer.pixel_to_world(uv, target.depth, target.K, target.T_world_camera)
+    return MatchResult(model, target.label, source_uv, (int(uv[0]), int(uv[1])), float(dist),
+                       point, picture)

@@ -1,0 +1,281 @@
+"""Correspondence panel: click a pixel of the source image, see its best match in
+every target image for every model side by side (marker, distance heatmap and the
+grasp point in the target's reconstruction).
+
+The images hang on a wall in the plane ``y = 0`` (see :func:`pure.wall_pose`):
+the source top left, one row per target and one column per model, the
+target's reconstruction at the end of its row. A click on the source image
+arrives as a ray; :func:`pure.ray_to_pixel` turns it into the exact pixel.
+The click path reads only in-memory caches.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from cadon_viz.model import infer
+from cadon_viz.viz.cache import FrameKey, frame_label
+from cadon_viz.viz.layouts import grid_centres
+from cadon_viz.viz.matching import MatchResult, match_one
+from cadon_viz.viz.panels import Panel
+from cadon_viz.viz.pure import ImagePlane, ray_to_pixel, uv_to_world, wall_pose
+
+if TYPE_CHECKING:
+    import viser
+
+    from cadon_viz.viz.app import AppContext
+
+CELL = 1.0  # image width on the wall, metres
+GAP = 0.12
+JPEG_QUALITY = 80
+MODEL_COLOURS = ((0, 230, 0), (0, 190, 255), (255, 0, 220), (255, 170, 0), (255, 255, 255))
+NONE = "(none)"
+
+
+def _colour(i: int) -> tuple[int, int, int]:
+    return MODEL_COLOURS[i % len(MODEL_COLOURS)]
+
+
+class MatchPanel(Panel):
+    """The correspondence panel of one client."""
+
+    def __init__(self, ctx: AppContext, client: viser.ClientHandle):
+        super().__init__(ctx, client, "match", "Correspondence")
+        keys = ctx.frame_keys()
+        self._by_label = {frame_label(k): k for k in keys}
+        labels = list(self._by_label)
+        with self.folder:
+            self.source_dropdown = client.gui.add_dropdown("Source", labels)
+            self.target_dropdown = client.gui.add_dropdown("Target", labels)
+            add = client.gui.add_button("Add target")
+            clear = client.gui.add_button("Clear targets")
+            self.targets_md = client.gui.add_markdown("")
+            self.result_md = client.gui.add_markdown("Click a pixel of the source image.")
+        self.source: FrameKey = keys[0]
+        self.targets: list[FrameKey] = [self._default_target(keys)]
+        self.source_plane: ImagePlane | None = None
+        self.last_results: list[MatchResult] = []
+        self.last_pixel: tuple[int, int] | None = None
+        self.clicks = 0
+        self.latencies_ms: deque[float] = deque(maxlen=10_000)
+        self._wall = None
+        self._cells: dict[tuple[int, str], tuple[viser.ImageHandle, ImagePlane]] = {}
+        self._markers: dict[tuple[int, str], viser.SceneNodeHandle] = {}
+        self._grasp: dict[tuple[int, str], viser.SceneNodeHandle] = {}
+        self._grasp_frames: dict[int, tuple[np.ndarray, float, np.ndarray]] = {}
+        self.source_dropdown.value = frame_label(self.source)
+        self.target_dropdown.value = frame_label(self.targets[0])
+        self.source_dropdown.on_update(lambda _: self.set_source(self._key(
+            self.source_dropdown.value)))
+        add.on_click(lambda _: self.add_target(self._key(self.target_dropdown.value)))
+        clear.on_click(lambda _: self.set_targets([]))
+        self._rebuild()
+
+    # ----------------------------------------------------------------- selection
+
+    def _key(self, label: str) -> FrameKey:
+        return self._by_label[label]
+
+    @staticmethod
+    def _default_target(keys: list[FrameKey]) -> FrameKey:
+        others = [k for k in keys if k[0] != keys[0][0]]
+        if others:
+            return others[0]
+        return keys[min(len(keys) - 1, max(1, len(keys) // 4))]
+
+    def set_source(self, key: FrameKey) -> None:
+        if key != self.source:
+            self.source = key
+            self._rebuild()
+
+    def add_target(self, key: FrameKey) -> None:
+        if key not in self.targets:
+            self.set_targets([*self.targets, key])
+
+    def set_targets(self, keys: list[FrameKey]) -> None:
+        self.targets = list(dict.fromkeys(keys))
+        self._rebuild()
+
+    def _rebuild(self) -> None:
+        """Loads and describes the selection (network runs here, never on click), then
+        lays out the wall."""
+        ctx = self.ctx
+        self.result_md.content = "Computing descriptors..."
+        ctx.descriptors.warm([self.source, *self.targets])
+        self.last_results, self.last_pixel = [], None
+        if self._wall is not None:
+            self._wall.remove()  # and every node under it
+        self._wall = self.client.scene.add_frame(self.node("wall"), show_axes=False)
+        self._cells, self._markers, self._grasp, self._grasp_frames = {}, {}, {}, {}
+        models = ctx.models
+        src = ctx.frames.get(self.source)
+        h, w = src.rgb.shape[:2]
+        cell_h = CELL * h / w
+        centres = grid_centres(1 + len(self.targets), 2 + len(models), CELL, cell_h, GAP)
+        x, z = centres[0, 0]
+        self.source_plane = ImagePlane(w, h, CELL, wall_pose(x, z))
+        image = self.client.scene.add_image(
+            self.node("wall/source"), src.rgb, CELL, cell_h, format="jpeg",
+            jpeg_quality=JPEG_QUALITY, **_pose_kwargs(self.source_plane.T_world_plane),
+        )
+        image.on_click(self._on_source_click)
+        self._label("wall/source_label", f"source (click it):\n{src.label}", centres[0, 0], cell_h)
+        self._source_marker = self._marker("wall/source_marker", (255, 255, 0), visible=False)
+        for j, m in enumerate(models):
+            self._label(f"wall/model_{j}", m.name, centres[0, 1 + j], cell_h)
+        for i, key in enumerate(self.targets):
+            rec = ctx.frames.get(key)
+            th, tw = rec.rgb.shape[:2]
+            row = 1 + i
+            self._label(f"wall/t{i}_label", f"target {i + 1}:\n{rec.label}", centres[row, 0],
+                        cell_h, anchor="top-left", offset=(0.0, -cell_h / 2))
+            for j, m in enumerate(models):
+                x, z = centres[row, 1 + j]
+                plane = ImagePlane(tw, th, CELL, wall_pose(x, z))
+                handle = self.client.scene.add_image(
+                    self.node(f"wall/t{i}/{m.name}"), rec.rgb, CELL, CELL * th / tw,
+                    format="jpeg", jpeg_quality=JPEG_QUALITY, **_pose_kwargs(plane.T_world_plane),
+                )
+                self._cells[(i, m.name)] = (handle, plane)
+                self._markers[(i, m.name)] = self._marker(f"wall/t{i}/{m.name}_marker",
+                                                          _colour(j), visible=False)
+            self._add_reconstruction(i, key, centres[row, 1 + len(models)], cell_h)
+        self.targets_md.content = "Targets: " + (
+            ", ".join(f"`{frame_label(k)}`" for k in self.targets) or NONE)
+        self.result_md.content = "Click a pixel of the source image."
+        if self.root.visible:
+            self.on_show()
+
+    def _label(self, name, text, centre, cell_h, anchor="bottom-left", offset=(0.0, 0.02)):
+        x = centre[0] - CELL / 2 + offset[0]
+        z = centre[1] + cell_h / 2 + offset[1]
+        self.client.scene.add_label(self.node(name), text, position=(x, -0.01, z),
+                                    anchor=anchor, font_screen_scale=0.9)
+
+    def _marker(self, name: str, colour, visible: bool = True):
+        return self.client.scene.add_icosphere(self.node(name), radius=0.012, color=colour,
+                                               subdivisions=2, visible=visible)
+
+    def _add_reconstruction(self, i: int, key: FrameKey, centre, cell_h: float) -> None:
+        mesh = self.ctx.mesh(key[0])
+        if mesh is None:
+            self._label(f"wall/t{i}_nomesh", "no mesh:\ncadon-viz reconstruct", centre, cell_h,
+                        anchor="top-left", offset=(0.05, -0.1))
+            return
+        import trimesh
+
+        lo, hi = mesh.vertices.min(axis=0), mesh.vertices.max(axis=0)
+        scale = 0.9 * min(CELL, cell_h) / float(np.max(hi - lo))
+        offset = np.array([centre[0], -0.3, centre[1]])
+        verts = _display(mesh.vertices, (lo + hi) / 2, scale, offset)
+        colours = np.round(np.clip(mesh.colors, 0, 1) * 255).astype(np.uint8)
+        tm = trimesh.Trimesh(verts, mesh.triangles, vertex_colors=colours, process=False)
+        self.client.scene.add_mesh_trimesh(self.node(f"wall/t{i}/mesh"), tm)
+        self._grasp_frames[i] = ((lo + hi) / 2, scale, offset, lo, hi)
+        for j, m in enumerate(self.ctx.models):
+            self._grasp[(i, m.name)] = self.client.scene.add_icosphere(
+                self.node(f"wall/t{i}/grasp_{m.name}"), radius=0.02, color=_colour(j),
+                visible=False)
+
+    # ----------------------------------------------------------------- clicks
+
+    def _on_source_click(self, event) -> None:
+        t0 = time.perf_counter()
+        if self.source_plane is None:
+            return
+        pixel = ray_to_pixel(self.source_plane, np.asarray(event.ray_origin),
+                             np.asarray(event.ray_direction))
+        if pixel is not None:
+            self.click(pixel, t0)
+
+    def click(self, pixel: tuple[int, int], t0: float | None = None) -> list[MatchResult]:
+        """Matches source pixel ``(u, v)`` in every target with every model and shows it.
+
+        Reads only in-memory caches; returns the results (also kept in ``last_results``).
+        """
+        t0 = time.perf_counter() if t0 is None else t0
+        ctx = self.ctx
+        results: list[MatchResult] = []
+        for m in ctx.models:
+            src_desc = ctx.descriptors.peek(self.source, m.name)
+            if src_desc is None:
+                self.result_md.content = "Descriptors are not ready yet."
+                return []
+            query = infer.descriptor_at(src_desc, pixel)
+            for key in self.targets:
+                rec, desc = ctx.frames.peek(key), ctx.descriptors.peek(key, m.name)
+                if rec is None or desc is None:
+                    continue
+                res = match_one(m.name, query, rec, desc, pixel, m.kernel)
+                results.append(res)
+        self.clicks += 1
+        self._show(pixel, results)
+        self.latencies_ms.append((time.perf_counter() - t0) * 1000.0)
+        self.last_results, self.last_pixel = results, pixel
+        if ctx.rerun is not None:
+            ctx.rerun.log_matches(self.source, pixel, self.targets, results)
+        return results
+
+    def _show(self, pixel: tuple[int, int], results: list[MatchResult]) -> None:
+        by_key = {(r.target, r.model): r for r in results}
+        lines = [f"**Click {self.clicks}**: source pixel `({pixel[0]}, {pixel[1]})`", ""]
+        with self.client.atomic():
+            self._source_marker.position = tuple(uv_to_world(self.source_plane, *pixel, 0.01))
+            self._source_marker.visible = True
+            for i, key in enumerate(self.targets):
+                for m in self.ctx.models:
+                    res = by_key.get((frame_label(key), m.name))
+                    if res is None or (i, m.name) not in self._cells:
+                        continue
+                    handle, plane = self._cells[(i, m.name)]
+                    handle.image = res.image
+                    marker = self._markers[(i, m.name)]
+                    marker.position = tuple(uv_to_world(plane, res.uv[0], res.uv[1], 0.01))
+                    marker.visible = True
+                    self._place_grasp(i, m.name, res.point_world)
+                    p = res.point_world
+                    where = "no depth" if p is None else "({:.3f}, {:.3f}, {:.3f}) m".format(*p)
+                    lines.append(f"- t{i + 1} **{m.name}**: match `({res.uv[0]}, {res.uv[1]})` "
+                                 f"d={res.distance:.3f}, 3D {where}")
+            self.result_md.content = "\n".join(lines)
+        self.client.flush()
+
+    def _place_grasp(self, i: int, model: str, point: np.ndarray | None) -> None:
+        grasp = self._grasp.get((i, model))
+        if grasp is None:
+            return
+        centre, scale, offset, lo, hi = self._grasp_frames[i]
+        pad = 0.05 * (hi - lo)
+        if point is None or (point < lo - pad).any() or (point > hi + pad).any():
+            grasp.visible = False  # no depth, or outside the reconstruction
+            return
+        grasp.position = tuple(_display(point[None], centre, scale, offset)[0])
+        grasp.visible = True
+
+    def on_show(self) -> None:
+        rows = 1 + len(self.targets)
+        cols = 2 + len(self.ctx.models)
+        cell_h = CELL * 0.75 if self.source_plane is None else self.source_plane.render_height
+        width = cols * (CELL + GAP) - GAP
+        height = rows * (cell_h + GAP) + 0.2
+        self.face(width / 2 - CELL / 2, -(height / 2) + cell_h / 2 + 0.15, width, height)
+
+
+# The reconstruction beside each target row is tipped towards the viewer by 55 degrees.
+_TILT = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(0.96), -np.sin(0.96)],
+                  [0.0, np.sin(0.96), np.cos(0.96)]])
+
+
+def _display(points: np.ndarray, centre: np.ndarray, scale: float, offset: np.ndarray):
+    """World points of a reconstruction placed, scaled and tilted in its wall cell."""
+    return (np.asarray(points) - centre) @ _TILT.T * scale + offset
+
+
+def _pose_kwargs(T: np.ndarray) -> dict:
+    from cadon_viz.viz.pure import matrix_to_wxyz
+
+    return {"wxyz": matrix_to_wxyz(T[:3, :3]), "position": tuple(T[:3, 3])}

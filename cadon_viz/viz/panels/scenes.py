@@ -1,0 +1,163 @@
+"""Scenes panel: a scene's TSDF mesh, its camera frustums with their images, and one
+frame's point cloud and object mask, picked with a slider."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from cadon_viz.geometry import depth_to_points
+from cadon_viz.viz.panels import Panel
+from cadon_viz.viz.pure import blend, frustum_params, matrix_to_wxyz
+
+if TYPE_CHECKING:
+    import viser
+
+    from cadon_viz.viz.app import AppContext
+
+THUMB_WIDTH = 160
+MASK_TINT = np.array([255, 40, 40], np.uint8)
+
+
+def thumbnail(image: np.ndarray, width: int = THUMB_WIDTH) -> np.ndarray:
+    """A copy of ``image`` at most ``width`` pixels wide (area resampling)."""
+    import cv2
+
+    h, w = image.shape[:2]
+    if w <= width:
+        return np.ascontiguousarray(image)
+    return cv2.resize(image, (width, max(1, round(h * width / w))), interpolation=cv2.INTER_AREA)
+
+
+def mask_overlay(rgb: np.ndarray, mask: np.ndarray, alpha: float = 0.5) -> np.ndarray:
+    """``rgb`` with the object mask tinted red."""
+    tint = np.broadcast_to(MASK_TINT, rgb.shape)
+    mixed = blend(rgb, np.ascontiguousarray(tint), alpha)
+    return np.where(mask[..., None], mixed, rgb)
+
+
+def frame_cloud(
+    rgb: np.ndarray, depth: np.ndarray, mask: np.ndarray, K: np.ndarray, T: np.ndarray,
+    stride: int = 2, tint_mask: bool = True,
+) -> tuple[np.ndarray, np.ndarray]:
+    """World points and colours of a frame's valid depth, every ``stride``-th pixel."""
+    points = depth_to_points(np.asarray(depth, np.float64), K, T).reshape(*depth.shape, 3)
+    colours = mask_overlay(rgb, mask) if tint_mask else rgb
+    points = points[::stride, ::stride].reshape(-1, 3)
+    colours = colours[::stride, ::stride].reshape(-1, 3)
+    keep = np.isfinite(points).all(axis=1)
+    return points[keep].astype(np.float32), colours[keep]
+
+
+class ScenesPanel(Panel):
+    """The Scenes panel of one client."""
+
+    def __init__(self, ctx: AppContext, client: viser.ClientHandle):
+        super().__init__(ctx, client, "scenes", "Scenes")
+        names = [s.name for s in ctx.dataset]
+        with self.folder:
+            self.scene_dropdown = client.gui.add_dropdown("Scene", names, initial_value=names[0])
+            self.slider = client.gui.add_slider("Frame", 0, 1, 1, 0)
+            self.show_cloud = client.gui.add_checkbox("Point cloud", True)
+            self.show_mask = client.gui.add_checkbox("Tint object mask", True)
+            self.status = client.gui.add_markdown("")
+            self.preview = client.gui.add_image(np.zeros((4, 4, 3), np.uint8), label="Frame")
+        self.scene_name = ""
+        self.frame_index = -1
+        self._frustums: list[viser.CameraFrustumHandle] = []
+        self._center = np.zeros(3)
+        self.scene_dropdown.on_update(lambda _: self.select_scene(self.scene_dropdown.value))
+        self.slider.on_update(lambda _: self.select_frame(int(self.slider.value)))
+        self.show_cloud.on_update(lambda _: self.select_frame(int(self.slider.value), True))
+        self.show_mask.on_update(lambda _: self.select_frame(int(self.slider.value), True))
+        self.select_scene(names[0])
+
+    def select_scene(self, name: str) -> None:
+        """Shows scene ``name``: mesh, frustums and its first frame."""
+        if name == self.scene_name:
+            return
+        scene = self.ctx.dataset.scene(name)
+        self.scene_name = name
+        if self.scene_dropdown.value != name:
+            self.scene_dropdown.value = name
+        for f in self._frustums:
+            f.remove()
+        self._frustums = []
+        mesh = self.ctx.mesh(name)
+        if mesh is None:
+            self.client.scene.add_frame(self.node("mesh"), show_axes=False)
+            self.status.content = (
+                f"**No mesh for `{name}`.** Build it with "
+                f"`cadon-viz reconstruct {self.ctx.dataset.root} --scene {name}`."
+            )
+        else:
+            self._add_mesh(mesh)
+            self.status.content = (f"`{name}`: {len(scene)} frames, mesh with "
+                                   f"{len(mesh.triangles):,} triangles")
+        positions = []
+        for i, frame in enumerate(scene.frames):
+            fov, aspect = frustum_params(frame.K, frame.width, frame.height)
+            rec = self.ctx.frames.get((name, frame.index))
+            T = rec.T_world_camera
+            positions.append(T[:3, 3])
+            handle = self.client.scene.add_camera_frustum(
+                self.node(f"frustums/{i}"), fov=fov, aspect=aspect, scale=0.08,
+                image=thumbnail(rec.rgb), format="jpeg", jpeg_quality=80,
+                wxyz=matrix_to_wxyz(T[:3, :3]), position=T[:3, 3], color=(60, 60, 60),
+                thickness=0.003,
+            )
+            handle.on_click(lambda _, k=i: self.select_frame(k))
+            self._frustums.append(handle)
+        if mesh is not None:
+            self._center = (mesh.vertices.min(axis=0) + mesh.vertices.max(axis=0)) / 2
+        else:
+            first = self.ctx.frames.get((name, scene.frames[0].index))
+            pts, _ = frame_cloud(first.rgb, first.depth, first.mask, first.K,
+                                 first.T_world_camera, stride=4)
+            self._center = np.median(pts, axis=0) if len(pts) else np.zeros(3)
+        self._camera_eye = np.mean(positions[:2], axis=0)  # between two frustums
+        self.slider.max = max(1, len(scene) - 1)
+        self.slider.disabled = len(scene) < 2
+        self.frame_index = -1
+        self.slider.value = 0
+        self.select_frame(0, force=True)
+        if self.root.visible:
+            self.on_show()
+
+    def _add_mesh(self, mesh) -> None:
+        import trimesh
+
+        colours = np.round(np.clip(mesh.colors, 0, 1) * 255).astype(np.uint8)
+        tm = trimesh.Trimesh(mesh.vertices, mesh.triangles, vertex_colors=colours, process=False)
+        self.client.scene.add_mesh_trimesh(self.node("mesh"), tm)
+
+    def select_frame(self, position: int, force: bool = False) -> None:
+        """Shows frame number ``position`` (0-based, in file order) of the current scene."""
+        scene = self.ctx.dataset.scene(self.scene_name)
+        position = int(np.clip(position, 0, len(scene) - 1))
+        if position == self.frame_index and not force:
+            return
+        self.frame_index = position
+        if int(self.slider.value) != position:
+            self.slider.value = position
+        frame = scene.frames[position]
+        rec = self.ctx.frames.get((scene.name, frame.index))
+        for i, handle in enumerate(self._frustums):
+            handle.color = (255, 60, 30) if i == position else (60, 60, 60)
+        pts, cols = frame_cloud(rec.rgb, rec.depth, rec.mask, rec.K, rec.T_world_camera,
+                                tint_mask=bool(self.show_mask.value))
+        self.client.scene.add_point_cloud(
+            self.node("cloud"), pts, cols, point_size=0.003, point_shape="circle",
+            visible=bool(self.show_cloud.value),
+        )
+        shown = mask_overlay(rec.rgb, rec.mask) if self.show_mask.value else rec.rgb
+        self.preview.image = thumbnail(shown, 320)
+        self.preview.label = f"{rec.label} (mask tinted red)" if self.show_mask.value else rec.label
+
+    def on_show(self) -> None:
+        eye = self._camera_eye
+        target = self._center
+        direction = eye - target
+        self.look(target + direction * 1.5 + np.array([0.0, 0.0, 0.2 * np.linalg.norm(direction)]),
+                  target)
