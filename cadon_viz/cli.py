@@ -8,6 +8,7 @@ stays fast.
 from __future__ import annotations
 
 import importlib
+import shlex
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -29,6 +30,7 @@ COMMANDS: dict[str, Any] = {
         "tsne": "cadon_viz.eval.commands:tsne",
     },
     "train": "cadon_viz.train.commands:train",
+    "report": "cadon_viz.eval.commands:report",
 }
 
 LABEL_COMMANDS: dict[str, Any] = {
@@ -36,6 +38,14 @@ LABEL_COMMANDS: dict[str, Any] = {
     "import": "cadon_viz.label.commands:import_",
     "stats": "cadon_viz.label.commands:stats",
 }
+
+
+_invocation: list[str] = []
+
+
+def invocation() -> str:
+    """The command line being run (``cadon-viz eval ...``), for results to record."""
+    return shlex.join(_invocation)
 
 
 def _resolve(spec: str) -> Callable[..., Any]:
@@ -64,11 +74,13 @@ def _run(table: dict[str, Any], prog: str, args: Sequence[str] | None) -> Any:
 
 def main(args: Sequence[str] | None = None) -> Any:
     """Entry point of ``cadon-viz``."""
+    _invocation[:] = ["cadon-viz", *(sys.argv[1:] if args is None else args)]
     return _run(COMMANDS, "cadon-viz", args)
 
 
 def label_main(args: Sequence[str] | None = None) -> Any:
     """Entry point of ``cadon-label``."""
+    _invocation[:] = ["cadon-label", *(sys.argv[1:] if args is None else args)]
     return _run(LABEL_COMMANDS, "cadon-label", args)
 
 

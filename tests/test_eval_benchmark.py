@@ -55,3 +55,26 @@ def test_benchmark_refuses_data_without_ground_truth(tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         main(["benchmark", str(tmp_path / "ds"), "--out", str(tmp_path / "k.json")])
     assert e.value.code == 1 and "simulated keypoints" in capsys.readouterr().out
+
+
+def test_protocol_to_report_quotes_each_command(tiny_sim, tmp_path):
+    bench = tmp_path / "keypoints.json"
+    results = tmp_path / "results"
+    for args in (["benchmark", str(tiny_sim), "--out", str(bench)],
+                 ["eval", "correspondence", "--benchmark", str(bench), "--daisy",
+                  "--max-pairs", "6", "--out", str(results / "tiny")]):
+        with pytest.raises(SystemExit) as e:
+            main(args)
+        assert e.value.code == 0
+    (results / "notes.md").write_text("Scaled-down run for the test.")
+    report = tmp_path / "docs" / "report.md"
+    with pytest.raises(SystemExit) as e:
+        main(["report", "--results", str(results), "--out", str(report)])
+    assert e.value.code == 0
+    text = report.read_text()
+    assert "Scaled-down run for the test." in text
+    assert f"cadon-viz eval correspondence --benchmark {bench} --daisy" in text
+    assert "| DAISY | 6 |" in text and (report.parent / "tiny_cdf.png").is_file()
+    with pytest.raises(SystemExit) as e:
+        main(["report", "--results", str(tmp_path / "none"), "--out", str(report)])
+    assert e.value.code == 1

@@ -7,6 +7,14 @@ from pathlib import Path
 import tyro
 
 
+def _record(out: Path) -> None:
+    """Writes the exact command line beside the results (``cadon-viz report`` quotes it)."""
+    from cadon_viz.cli import invocation
+    from cadon_viz.data.layout import atomic_write_text
+
+    atomic_write_text(out / "command.txt", invocation() + "\n")
+
+
 def _model_name(path: Path, meta: dict) -> str:
     variant = meta.get("variant")
     stem = path.name if path.is_dir() else path.stem
@@ -71,6 +79,7 @@ def correspondence(
     out.mkdir(parents=True, exist_ok=True)
     plot_cdfs(results, out / "cdf.png")
     atomic_write_text(out / "metrics.json", json.dumps(metrics, indent=1) + "\n")
+    _record(out)
     for kind, per_method in metrics.items():
         for name, m in per_method.items():
             print(f"{kind:14s} {name:28s} pairs={m['pairs']:5d} <0.05={m['under_0.05']:.3f} "
@@ -126,6 +135,7 @@ def classify(
     table = markdown_table(results)
     atomic_write_text(out / "table.md", table)
     atomic_write_text(out / "metrics.json", json.dumps(results, indent=1) + "\n")
+    _record(out)
     print(table)
     print(f"wrote {out / 'table.md'}")
     return 0
@@ -169,6 +179,7 @@ def tsne(
         print(f"wrote {plot_tsne([panels[-1]], out / f'tsne_{safe}.png')}")
     if panels:
         print(f"wrote {plot_tsne(panels, out / 'tsne_all.png')}")
+        _record(out)
     return 0
 
 
@@ -199,4 +210,27 @@ def benchmark(
     multi = len(evaluation_pairs(content, "multi_object"))
     print(f"wrote {out}: {len(content.images)} images, {len(content.keypoints)} keypoints, "
           f"{single} single-object and {multi} multi-object evaluation pairs")
+    return 0
+
+
+def report(
+    results: Path = Path("results"),
+    out: Path = Path("docs/results/report.md"),
+    title: str = "cadon-viz results",
+) -> int:
+    """Assembles one markdown report (figures, tables, exact commands) from eval outputs.
+
+    Args:
+        results: Folder holding the --out folders of `cadon-viz eval ...` (and notes.md).
+        out: The report to write; figures are copied beside it.
+        title: The report's title.
+    """
+    from cadon_viz.eval.report import build_report
+
+    try:
+        path = build_report(results, out, title)
+    except FileNotFoundError as e:
+        print(f"ERROR {e}")
+        return 1
+    print(f"wrote {path}")
     return 0

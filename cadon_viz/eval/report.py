@@ -1,0 +1,84 @@
+"""``cadon-viz report``: one markdown report from the results folders of the eval commands.
+
+Every eval command writes its outputs and ``command.txt`` (its exact command
+line) into its ``--out`` folder. The report copies each figure next to
+``report.md``, renders tables from the metrics, and quotes every command, so
+each figure and number in it can be reproduced by the command beside it.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+from cadon_viz.data.layout import atomic_write_text
+
+
+def _command(folder: Path) -> str:
+    path = folder / "command.txt"
+    return path.read_text().strip() if path.is_file() else "(command not recorded)"
+
+
+def _figure(src: Path, out_dir: Path, name: str) -> str:
+    dst = out_dir / name
+    if src.resolve() != dst.resolve():
+        shutil.copyfile(src, dst)
+    return f"![{name}]({name})"
+
+
+def _correspondence(folder: Path, out_dir: Path, tag: str) -> list[str]:
+    metrics = json.loads((folder / "metrics.json").read_text())
+    lines = [f"```bash\n{_command(folder)}\n```", ""]
+    if (folder / "cdf.png").is_file():
+        lines += [_figure(folder / "cdf.png", out_dir, f"{tag}_cdf.png"), ""]
+    for kind, per_method in metrics.items():
+        lines += [f"**{kind.replace('_', '-')} targets**", "",
+                  "| method | pairs | <0.01 | <0.02 | <0.05 | <0.10 | median | AUC@0.10 | "
+                  "median 3D (mm) |",
+                  "|---|---|---|---|---|---|---|---|---|"]
+        ranked = sorted(per_method.items(), key=lambda kv: -kv[1]["auc_0.10"])
+        for name, m in ranked:
+            mm = m.get("median_3d_m", float("nan")) * 1000
+            lines.append(
+                f"| {name} | {m['pairs']} | {m['under_0.01']:.3f} | {m['under_0.02']:.3f} | "
+                f"{m['under_0.05']:.3f} | {m['under_0.10']:.3f} | {m['median']:.4f} | "
+                f"{m['auc_0.10']:.3f} | {mm:.1f} |"
+            )
+        lines.append("")
+    return lines
+
+
+def build_report(results: Path, out: Path, title: str = "cadon-viz results") -> Path:
+    """Writes ``out`` (report.md) from every results folder under ``results``.
+
+    Folders are recognised by content: ``metrics.json`` + ``cdf.png`` (correspondence),
+    ``table.md`` (classification), ``tsne_all.png`` (TSNE). ``results/notes.md``, if present,
+    is included first (setting, scale, discussion).
+    """
+    out_dir = out.parent
+    out_dir.mkdir(parents=True, exist_ok=True)
+    lines = [f"# {title}", ""]
+    notes = results / "notes.md"
+    if notes.is_file():
+        lines += [notes.read_text().strip(), ""]
+    folders = sorted(p for p in results.rglob("*") if p.is_dir()) or [results]
+    found = 0
+    for folder in [results, *folders]:
+        tag = "_".join(folder.relative_to(results).parts) or "results"
+        if (folder / "metrics.json").is_file() and (folder / "cdf.png").is_file():
+            lines += [f"## Correspondence: {tag}", "", *_correspondence(folder, out_dir, tag)]
+            found += 1
+        if (folder / "table.md").is_file():
+            lines += [f"## Classification: {tag}", "", f"```bash\n{_command(folder)}\n```", "",
+                      (folder / "table.md").read_text().strip(), ""]
+            found += 1
+        if (folder / "tsne_all.png").is_file():
+            lines += [f"## TSNE: {tag}", "", f"```bash\n{_command(folder)}\n```", "",
+                      _figure(folder / "tsne_all.png", out_dir, f"{tag}_tsne.png"), ""]
+            found += 1
+    if not found:
+        raise FileNotFoundError(f"{results}: no results folders (run the `cadon-viz eval` "
+                                "commands with --out under it first)")
+    atomic_write_text(out, "\n".join(lines).rstrip() + "\n")
+    return out
