@@ -62,6 +62,7 @@ class ScenePlan:
         frames: Number of frames wanted.
         light: Light direction.
         table_rgba: Table tint.
+        split: ``train`` or ``test`` (written to ``scene.yaml``).
     """
 
     name: str
@@ -71,6 +72,7 @@ class ScenePlan:
     frames: int
     light: tuple[float, float, float]
     table_rgba: tuple[float, float, float, float]
+    split: str = "train"
 
 
 def _rest_rotation(rng: np.random.Generator, objects: ObjectSet, asset: ObjectAsset) -> np.ndarray:
@@ -95,7 +97,8 @@ def _looks(rng: np.random.Generator) -> tuple[tuple, tuple]:
 
 
 def plan_sequence(name: str, asset: ObjectAsset, objects: ObjectSet, frames: int,
-                  rng: np.random.Generator, table_z: float, azimuth_center: float) -> ScenePlan:
+                  rng: np.random.Generator, table_z: float, azimuth_center: float,
+                  split: str = "train") -> ScenePlan:
     """One instance in a random resting pose, cameras on a hemisphere around it."""
     R = _rest_rotation(rng, objects, asset)
     xy = rng.uniform(-0.05, 0.05, size=2)
@@ -108,7 +111,7 @@ def plan_sequence(name: str, asset: ObjectAsset, objects: ObjectSet, frames: int
     )
     light, tint = _looks(rng)
     return ScenePlan(name, "single_object", (Placement(1, asset, T),), tuple(candidates), frames,
-                     light, tint)
+                     light, tint, split)
 
 
 def plan_clutter(name: str, objects: ObjectSet, n_objects: int, n_distractors: int, frames: int,
@@ -133,10 +136,10 @@ def plan_clutter(name: str, objects: ObjectSet, n_objects: int, n_distractors: i
     placements, circles = [], []
     for asset in chosen:
         verts = vertices_of(asset)
-        for _ in range(200):
+        for attempt in range(200):  # the area grows until everything fits
             R = _rest_rotation(rng, objects, asset)
             radius = maths.footprint_radius(verts, R)
-            xy = rng.uniform(-0.22, 0.22, size=2)
+            xy = rng.uniform(-1, 1, size=2) * (0.12 + 0.16 * attempt / 200)
             if all(np.linalg.norm(xy - c) > radius + r + 0.005 for c, r in circles):
                 break
         else:
@@ -151,7 +154,7 @@ def plan_clutter(name: str, objects: ObjectSet, n_objects: int, n_distractors: i
     )
     light, tint = _looks(rng)
     return ScenePlan(name, "multi_object", tuple(placements), tuple(candidates), frames, light,
-                     tint)
+                     tint, "test")
 
 
 # --------------------------------------------------------------------------- capture
@@ -184,7 +187,7 @@ def _meta(plan: ScenePlan, n_frames: int, renderer: str, extra: dict[str, Any]) 
         "keypoints": str(layout.keypoints_path(Path(".")).as_posix()),
         "objects": gt_objects,
     }
-    return SceneMeta(kind=plan.kind, objects=tuple(infos), ground_truth=gt)
+    return SceneMeta(kind=plan.kind, objects=tuple(infos), ground_truth=gt, split=plan.split)
 
 
 def scene_complete(scene_dir: Path) -> bool:

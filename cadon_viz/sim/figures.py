@@ -70,9 +70,14 @@ def make_figures(out_dir: Path, seed: int = 0) -> list[Path]:
             n = sum(v[3] for inst in kps.values() for v in inst.values())
             if cat not in picks or n > picks[cat][0]:
                 picks[cat] = (n, scene, index, kps)
-        clutter = ds.by_kind("multi_object")[0]
-        index, kps = _best_frame(clutter)
-        picks["clutter"] = (0, clutter, index, kps)
+        best = (-1,)
+        for clutter in ds.by_kind("multi_object"):  # the frame showing the most instances
+            for frame in clutter.frames:
+                n = len(np.unique(frame.instance_mask())) - 1
+                if n > best[0]:
+                    kps = layout.read_yaml(layout.keypoints_path(clutter.path))["frames"]
+                    best = (n, clutter, frame.index, kps[frame.index])
+        picks["clutter"] = best
         for cat, (_, scene, index, kps) in sorted(picks.items()):
             frame = scene.frame(index)
             images = {

@@ -13,7 +13,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from cadon_viz.geometry import (
-    depth_to_points,
+    backproject,
     invert_transform,
     look_at,
     project,
@@ -154,6 +154,11 @@ def hemisphere_viewpoints(
     return poses
 
 
+def _rigid_apply(T: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """``T @ p`` for ``(N, 3)`` points (contiguous rotation: numpy's fast matmul path)."""
+    return points @ np.ascontiguousarray(T[:3, :3].T) + T[:3, 3]
+
+
 def canonical_coordinates(
     depth: np.ndarray,
     K: np.ndarray,
@@ -162,6 +167,8 @@ def canonical_coordinates(
     objects: dict[int, tuple[np.ndarray, np.ndarray]],
 ) -> np.ndarray:
     """Per-pixel canonical coordinates ``(H, W, 3)`` float32, NaN off the listed objects.
+
+    Only pixels of the listed instances are lifted (vectorised, per instance).
 
     Args:
         depth: ``(H, W)`` metric depth.
@@ -172,19 +179,17 @@ def canonical_coordinates(
             coordinate is the object-frame point divided by ``half_size``.
     """
     height, width = depth.shape
-    out = np.full((height * width, 3), np.nan, dtype=np.float32)
-    ids = instance_mask.reshape(-1)
-    wanted = np.isin(ids, list(objects)) & (depth.reshape(-1) > 0)
-    if not wanted.any():
-        return out.reshape(height, width, 3)
-    points_world = depth_to_points(depth.astype(np.float64), K, T_world_camera)
+    out = np.full((height, width, 3), np.nan, dtype=np.float32)
     for instance_id, (T_world_object, half_size) in objects.items():
-        sel = wanted & (ids == instance_id)
-        if not sel.any():
+        rows, cols = np.nonzero((instance_mask == instance_id) & (depth > 0))
+        if len(rows) == 0:
             continue
-        local = transform_points(invert_transform(T_world_object), points_world[sel])
-        out[sel] = local / np.asarray(half_size)[None, :]
-    return out.reshape(height, width, 3)
+        uv = np.stack([cols, rows], axis=-1).astype(np.float64)
+        cam = backproject(uv, depth[rows, cols].astype(np.float64), K)
+        T_object_camera = invert_transform(T_world_object) @ T_world_camera
+        local = _rigid_apply(T_object_camera, cam)
+        out[rows, cols] = local / np.asarray(half_size, dtype=np.float64)[None, :]
+    return out
 
 
 def project_keypoints(

@@ -30,6 +30,8 @@ class Preset:
         per_category: Instance classes per procedural category.
         sequences: Single-object sequences (instances are cycled through).
         frames: Frames per sequence.
+        test_sequences: Extra single-object sequences (new poses and views of the same
+            instance classes) marked ``split: test``; clutter scenes are test scenes too.
         clutter_scenes: Multi-object test scenes.
         clutter_frames: Frames per clutter scene.
         clutter_objects: Category instances per clutter scene.
@@ -44,6 +46,7 @@ class Preset:
     per_category: int = 4
     sequences: int = 12
     frames: int = 10
+    test_sequences: int = 3
     clutter_scenes: int = 3
     clutter_frames: int = 8
     clutter_objects: int = 4
@@ -56,11 +59,12 @@ class Preset:
 PRESETS: dict[str, Preset] = {
     "demo": Preset("demo"),
     "tiny": Preset("tiny", categories=("can", "mug"), per_category=2, sequences=2, frames=3,
+                   test_sequences=0,
                    clutter_scenes=1, clutter_frames=2, clutter_objects=2, clutter_distractors=1,
                    width=64, height=48),
     "cans-books": Preset("cans-books", categories=("can", "book"), per_category=4, sequences=30,
-                         frames=24, clutter_scenes=10, clutter_frames=10, clutter_objects=5,
-                         clutter_distractors=2, width=640, height=480),
+                         frames=24, test_sequences=8, clutter_scenes=10, clutter_frames=10,
+                         clutter_objects=5, clutter_distractors=2, width=640, height=480),
 }
 
 
@@ -89,7 +93,7 @@ def scene_rng(seed: int, index: int) -> np.random.Generator:
 
 def plan_dataset(preset: Preset, object_set: objects.ObjectSet, seed: int, world: World
                  ) -> list[capture.ScenePlan]:
-    """Every scene of a dataset, in order: sequences, then clutter scenes."""
+    """Every scene of a dataset, in order: sequences, test sequences, clutter scenes."""
     cfg = world.config
     azimuth = float(np.arctan2(cfg.robot_xy[1], cfg.robot_xy[0]))  # from object to robot
     plans = []
@@ -100,6 +104,11 @@ def plan_dataset(preset: Preset, object_set: objects.ObjectSet, seed: int, world
         plans.append(capture.plan_sequence(
             f"seq_{i:03d}_{asset.name}", asset, object_set, preset.frames, scene_rng(seed, i),
             cfg.table_z, azimuth))
+    for i in range(preset.test_sequences):
+        asset = order[i % len(order)]
+        plans.append(capture.plan_sequence(
+            f"test_{i:03d}_{asset.name}", asset, object_set, preset.frames,
+            scene_rng(seed, 5_000 + i), cfg.table_z, azimuth, split="test"))
 
     def vertices_of(asset):
         return world.urdf_box(asset) if asset.is_urdf else asset.vertices

@@ -172,7 +172,7 @@ class World:
         T[:3, 3] += T[:3, 2] * self.config.camera_offset
         return T
 
-    def reach(self, T_world_camera: np.ndarray, attempts: int = 4
+    def reach(self, T_world_camera: np.ndarray, attempts: int = 2
               ) -> tuple[np.ndarray, np.ndarray] | None:
         """Moves the camera to a desired pose by IK.
 

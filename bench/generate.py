@@ -1,0 +1,91 @@
+"""Frames/s of the whole simulated capture pipeline against the bare renderer, in one run.
+
+Usage: ``python bench/generate.py [--width 640 --height 480 --frames 20]``.
+
+Both measurements use the same scene (one procedural can on the table) and the
+same camera poses. *bare* is the ``getCameraImage`` calls alone; *pipeline* is
+:func:`cadon_viz.sim.capture.capture_scene` end to end: world reset, object
+loading, inverse kinematics, rendering, ground truth (instance ids, canonical
+coordinates, keypoints) and every file written through ``SceneWriter``. The last
+line of stdout is one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--width", type=int, default=640)
+    parser.add_argument("--height", type=int, default=480)
+    parser.add_argument("--frames", type=int, default=20)
+    parser.add_argument("--renderer", default="auto", choices=["auto", "egl", "tiny"])
+    parser.add_argument("--out-dir", default=None,
+                        help="where the pipeline writes (default: a temporary folder)")
+    args = parser.parse_args()
+
+    import numpy as np
+
+    from cadon_viz.geometry import intrinsics_from_fov
+    from cadon_viz.sim import capture, objects
+    from cadon_viz.sim.presets import scene_rng
+    from cadon_viz.sim.world import World
+
+    K = intrinsics_from_fov(args.width, args.height, 60.0)
+    camera = capture.CameraSpec(K, args.width, args.height)
+    with tempfile.TemporaryDirectory(dir=args.out_dir) as tmp, \
+            World(renderer=args.renderer) as world:
+        object_set = objects.procedural_set(Path(tmp) / "assets", ("can",), 1,
+                                            distractors=False)
+        plan = capture.plan_sequence("bench", object_set.objects[0], object_set, args.frames,
+                                     scene_rng(0, 0), world.config.table_z, np.pi)
+        # the poses the pipeline will use, so both renders see the same images
+        world.reset(plan.table_rgba)
+        for p in plan.placements:
+            world.add_object(p.asset, p.T_world_object)
+        views = [v for v in map(world.reach, plan.candidates) if v is not None][:args.frames]
+        world.render(views[0][0], K, args.width, args.height, plan.light)  # warm up
+        plan = replace(plan, frames=len(views))
+
+        def bare() -> float:
+            start = time.perf_counter()
+            for T, _q in views:
+                world.render(T, K, args.width, args.height, plan.light)
+            return time.perf_counter() - start
+
+        def pipeline(i: int) -> float:
+            start = time.perf_counter()
+            capture.capture_scene(world, plan, object_set, Path(tmp) / f"scene_{i}", camera)
+            return time.perf_counter() - start
+
+        # interleave and keep the best of three, so background load affects both alike
+        bare_s, pipe_s = [], []
+        for i in range(3):
+            bare_s.append(bare())
+            pipe_s.append(pipeline(i))
+        n = len(views)
+        t_bare, t_pipe = min(bare_s), min(pipe_s)
+        print(f"renderer {world.renderer}, {args.width}x{args.height}, {n} frames")
+        print(f"bare render: {n / t_bare:6.2f} frames/s ({1000 * t_bare / n:.1f} ms/frame)")
+        print(f"pipeline:    {n / t_pipe:6.2f} frames/s ({1000 * t_pipe / n:.1f} ms/frame)")
+        print(f"pipeline / bare render: {t_pipe / t_bare:.3f}")
+        renderer = world.renderer
+    print(json.dumps({
+        "pipeline_over_render": round(t_pipe / t_bare, 3),
+        "frames_per_s": round(n / t_pipe, 2),
+        "render_frames_per_s": round(n / t_bare, 2),
+        "width": args.width, "height": args.height, "frames": n, "renderer": renderer,
+    }))
+
+
+if __name__ == "__main__":
+    main()
