@@ -37,44 +37,77 @@ def _generator(seed: int) -> torch.Generator:
     return gen
 
 
-def _sample_rows(weights: torch.Tensor, valid: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
-    """One index per row, drawn proportionally to ``weights`` (uniform over valid if all 0)."""
+def _sample_rows(
+    weights: torch.Tensor, valid: torch.Tensor, gen: torch.Generator, count: int = 1
+) -> torch.Tensor:
+    """``(B, count)`` indices per row, drawn with replacement proportionally to ``weights``
+    (uniformly over the valid entries where a row's weights are all zero)."""
     weights = torch.where(valid, weights.clamp_min(0), torch.zeros_like(weights))
     dead = weights.sum(1) <= 0
     if dead.any():
         weights = torch.where(dead[:, None], valid.to(weights.dtype), weights)
-    return torch.multinomial(weights.double(), 1, generator=gen)[:, 0]
+    return torch.multinomial(weights.double(), count, replacement=True, generator=gen)
 
 
 def batched_kmeans_pp(
-    x: torch.Tensor, valid: torch.Tensor, k: int, gen: torch.Generator
+    x: torch.Tensor,
+    valid: torch.Tensor,
+    k: int,
+    gen: torch.Generator,
+    candidates: int | None = None,
+    sketch_dim: int = 64,
 ) -> torch.Tensor:
-    """k-means++ seeding of ``B`` independent problems at once.
+    """Greedy k-means++ seeding of ``B`` independent problems at once.
+
+    Each new centre is the best (lowest total squared distance) of ``candidates`` points
+    drawn proportionally to the squared distance to the nearest centre so far, as in
+    scikit-learn's default; the candidates' distances are one batched matrix product.
+
+    Seeding is sequential in ``k`` and each step reads every point once, so for large ``k``
+    it would be memory-bound; when ``k * candidates > 2 * sketch_dim`` and ``F >
+    sketch_dim`` the distances used for seeding are therefore measured on a Gaussian random
+    projection of the points to ``sketch_dim`` dimensions (Johnson-Lindenstrauss: relative
+    distance errors of order ``1 / sqrt(sketch_dim)``, harmless for a seeding heuristic).
+    The returned centres are the chosen points in the full space.
 
     Args:
         x: ``(B, L, F)`` points, padded.
         valid: ``(B, L)`` bool, True for real points; every row needs at least ``k`` of them.
         k: Centres per problem.
         gen: Random generator.
+        candidates: Draws per new centre (default ``2 + floor(log k)``).
+        sketch_dim: Dimension of the seeding projection for large ``k``.
 
     Returns:
         ``(B, k, F)`` initial centres, each a point of its problem.
     """
+    n_cand = candidates or 2 + int(np.log(k))
+    full = x
+    if k * n_cand > 2 * sketch_dim and x.shape[-1] > sketch_dim:
+        proj = torch.randn((x.shape[-1], sketch_dim), generator=gen) / np.sqrt(sketch_dim)
+        x = torch.matmul(x, proj)
     b = torch.arange(x.shape[0])
-    sq = (x * x).sum(-1)
-    first = _sample_rows(torch.ones_like(sq), valid, gen)
-    centres = [x[b, first]]
+    sq = torch.linalg.vector_norm(x, dim=-1).square()
+    first = _sample_rows(torch.ones_like(sq), valid, gen)[:, 0]
+    picked = [first]
     chosen = torch.zeros_like(valid)
     chosen[b, first] = True
-    nearest = torch.full_like(sq, float("inf"))
+    c = x[b, first]
+    nearest = (sq - 2 * torch.einsum("blf,bf->bl", x, c) + (c * c).sum(-1, keepdim=True))
+    nearest = torch.where(valid, nearest.clamp_min(0), torch.zeros_like(nearest))
     for _ in range(1, k):
-        c = centres[-1]
-        d = sq - 2 * torch.einsum("blf,bf->bl", x, c) + (c * c).sum(-1, keepdim=True)
-        nearest = torch.minimum(nearest, d.clamp_min(0))
-        pick = _sample_rows(nearest, valid & ~chosen, gen)
+        free = valid & ~chosen
+        picks = _sample_rows(nearest, free, gen, n_cand)
+        cand = x[b[:, None], picks]  # (B, C, F)
+        d = torch.baddbmm(sq[:, None, :] + (cand * cand).sum(-1)[..., None], cand,
+                          x.transpose(1, 2), alpha=-2)
+        trial = torch.minimum(nearest[:, None, :], d.clamp_min(0)) * valid[:, None, :]
+        best = trial.sum(-1).argmin(1)
+        pick = picks[b, best]
+        nearest = trial[b, best]
         chosen[b, pick] = True
-        centres.append(x[b, pick])
-    return torch.stack(centres, 1)
+        picked.append(pick)
+    return full[b[:, None], torch.stack(picked, 1)]
 
 
 def batched_lloyd(

@@ -118,6 +118,7 @@ def train_projection(
     hidden: int = 128,
     out_dim: int = 32,
     walk_length: int = 1,
+    threads: int | None = 1,
 ) -> ProjectionResult:
     """Trains a :class:`ProjectionNet` on graph triplets (see the module docstring).
 
@@ -135,10 +136,27 @@ def train_projection(
         hidden: Hidden width.
         out_dim: Embedding dimension.
         walk_length: Steps of the positive walk (ignored for a given walker).
+        threads: Torch intra-op threads while training (restored afterwards); the net is so
+            small that one thread is fastest, many times so on a busy machine. ``None``
+            keeps the current setting.
 
     Returns:
         The net and its node and frame embeddings.
     """
+    previous = torch.get_num_threads()
+    if threads is not None:
+        torch.set_num_threads(threads)
+    try:
+        return _train(features, graph, frame_sequence, steps, seed, batch_size, lr, margin,
+                      hidden, out_dim, walk_length)
+    finally:
+        torch.set_num_threads(previous)
+
+
+def _train(
+    features, graph, frame_sequence, steps, seed, batch_size, lr, margin, hidden, out_dim,
+    walk_length,
+) -> ProjectionResult:
     walker = graph if isinstance(graph, GraphWalker) else graph.walker(length=walk_length)
     x = torch.from_numpy(np.ascontiguousarray(features, dtype=np.float32))
     n = walker.n

@@ -324,16 +324,12 @@ def build_similarity_graph(
     )
 
 
-def feature_scale(features: np.ndarray, chunk: int = 1 << 16) -> float:
-    """``1 / sqrt(mean over dimensions of the per-dimension variance)``; 1 for constant data."""
-    x = torch.from_numpy(np.ascontiguousarray(features, dtype=np.float32))
-    n = x.shape[0]
-    mean = torch.zeros(x.shape[1], dtype=torch.float64)
-    for s in range(0, n, chunk):
-        mean += x[s : s + chunk].double().sum(0)
-    mean /= n
-    total = 0.0
-    for s in range(0, n, chunk):
-        total += float(((x[s : s + chunk].double() - mean) ** 2).sum())
-    var = total / (n * x.shape[1])
+def feature_scale(features: np.ndarray, max_rows: int = 20000) -> float:
+    """``1 / sqrt(mean over dimensions of the per-dimension variance)``; 1 for constant data.
+
+    Estimated on at most ``max_rows`` evenly strided frames (the estimate of one number from
+    millions of values is accurate long before that).
+    """
+    x = np.asarray(features)[:: max(1, -(-len(features) // max_rows))].astype(np.float64)
+    var = float(x.var(0).mean()) if len(x) > 1 else 0.0
     return 1.0 / np.sqrt(var) if var > 0 else 1.0
