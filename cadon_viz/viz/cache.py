@@ -104,10 +104,11 @@ class FrameCache:
 
 
 class DescriptorCache:
-    """``(D, H, W)`` float32 CPU descriptor images per (frame, model name).
+    """``(D, H, W)`` float32 CPU descriptor images per (frame, model name), each with a
+    half-resolution copy for drawing heatmaps.
 
     ``get`` runs the network on a miss; ``peek`` never does (the click path
-    uses only ``peek``).
+    uses only ``peek`` and ``peek_small``).
     """
 
     def __init__(self, frames: FrameCache, models: list[NamedModel], capacity: int = 96):
@@ -117,16 +118,23 @@ class DescriptorCache:
         self.computed = 0  # network runs so far, for tests
 
     def get(self, key: FrameKey, model: str) -> torch.Tensor:
-        def compute() -> torch.Tensor:
+        def compute() -> tuple[torch.Tensor, torch.Tensor]:
             rgb = self.frames.get(key).rgb
             out = self.models[model].model.describe(rgb[None])[0]
             self.computed += 1
-            return out.detach().to("cpu", torch.float32).contiguous()
+            full = out.detach().to("cpu", torch.float32).contiguous()
+            return full, full[:, ::2, ::2].contiguous()
 
-        return self._lru.get_or_compute((key, model), compute)
+        return self._lru.get_or_compute((key, model), compute)[0]
 
     def peek(self, key: FrameKey, model: str) -> torch.Tensor | None:
-        return self._lru.peek((key, model))
+        value = self._lru.peek((key, model))
+        return None if value is None else value[0]
+
+    def peek_small(self, key: FrameKey, model: str) -> torch.Tensor | None:
+        """Every second row and column of the descriptors (for the heatmap picture)."""
+        value = self._lru.peek((key, model))
+        return None if value is None else value[1]
 
     def warm(self, keys: list[FrameKey]) -> None:
         """Computes every model's descriptors for these frames (selection time, not click)."""

@@ -16,6 +16,7 @@ def serve(
     graph: Path | None = None,
     standins: bool = False,
     device: str | None = None,
+    threads: int = 1,
 ) -> int:
     """Serves the browser app over a dataset and trained runs (localhost by default).
 
@@ -32,11 +33,18 @@ def serve(
         graph: Similarity graph .npz (default: graph.npz inside a run folder, if any).
         standins: Add the analytic known-answer models (pixel position, colour).
         device: Torch device for the models (default: cuda when available).
+        threads: Torch CPU threads. One keeps a click's maths fast on a busy machine
+            (multi-threaded small ops stall when cores are shared); describing newly
+            selected images on the CPU is then slower.
     """
+    import torch
+
     from cadon_viz.data import Dataset, DatasetError
     from cadon_viz.viz.app import App, AppContext, find_graph
     from cadon_viz.viz.models import load_models, standin_models
 
+    if threads > 0:
+        torch.set_num_threads(threads)
     try:
         ds = Dataset.open(dataset)
     except DatasetError as e:

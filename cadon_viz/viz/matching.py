@@ -13,7 +13,7 @@ import torch
 
 from cadon_viz.model import infer
 from cadon_viz.viz.cache import FrameRecord
-from cadon_viz.viz.pure import draw_marker, heatmap_image
+from cadon_viz.viz.pure import blend, draw_marker, heat_colours
 
 
 @dataclass(frozen=True)
@@ -48,6 +48,7 @@ def match_one(
     source_uv: tuple[int, int],
     kernel: float,
     alpha: float = 0.6,
+    heat_desc: torch.Tensor | None = None,
 ) -> MatchResult:
     """Best match, heatmap picture and grasp point of one (target, model) pair.
 
@@ -59,10 +60,19 @@ def match_one(
         source_uv: The clicked pixel, carried into the result.
         kernel: Heatmap kernel ``exp(-d / kernel)``.
         alpha: Opacity of the heatmap over the image.
+        heat_desc: Optional coarser copy of ``target_desc`` (e.g. every second pixel)
+            to draw the heatmap from; it is coloured, then resized to the image.
     """
+    import cv2
+
     uv, dist = infer.best_match(query, target_desc)
-    distance = infer.distance_image(query, target_desc).numpy()
-    picture = draw_marker(heatmap_image(target.rgb, distance, kernel, alpha), uv[0], uv[1])
+    coarse = target_desc if heat_desc is None else heat_desc
+    distance = infer.distance_image(query, coarse).numpy()
+    height, width = target.rgb.shape[:2]
+    colours = heat_colours(distance, kernel)
+    if colours.shape[:2] != (height, width):
+        colours = cv2.resize(colours, (width, height), interpolation=cv2.INTER_LINEAR)
+    picture = draw_marker(blend(target.rgb, colours, alpha), uv[0], uv[1])
     point = None
     if uv[0] >= 0:
         point = infer.pixel_to_world(uv, target.depth, target.K, target.T_world_camera)

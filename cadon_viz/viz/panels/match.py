@@ -210,7 +210,8 @@ class MatchPanel(Panel):
                 rec, desc = ctx.frames.peek(key), ctx.descriptors.peek(key, m.name)
                 if rec is None or desc is None:
                     continue
-                res = match_one(m.name, query, rec, desc, pixel, m.kernel)
+                res = match_one(m.name, query, rec, desc, pixel, m.kernel,
+                                heat_desc=ctx.descriptors.peek_small(key, m.name))
                 results.append(res)
         self.clicks += 1
         self._show(pixel, results)

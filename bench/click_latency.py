@@ -1,0 +1,126 @@
+"""Click-to-match latency of the browser app at 640x480.
+
+Builds its own dataset (two analytic sphere sequences at 640x480 with TSDF
+meshes), serves it with two models side by side (an untrained ResNet-18 Dense
+Object Net with D = 5, and the colour stand-in) and one target image, then
+clicks the source image in a real headless chromium.
+
+Measures:
+    server: from the click callback's start (the click event has arrived) to the
+        updated target images, markers and text handed to the websocket (flushed).
+    browser: from playwright's mouse click to the click's result text appearing
+        in the page (the images travel in the same atomic message batch).
+
+Targets: server p95 <= 30 ms, browser p95 <= 150 ms on 2 cores. The last stdout
+line is one JSON object.
+
+Usage:
+    .venv/bin/python bench/click_latency.py [--clicks 60]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+
+def _models():
+    import torch
+
+    from cadon_viz.model.infer import DescriptorModel
+    from cadon_viz.model.network import DenseObjectNet, NetworkConfig
+    from cadon_viz.viz.models import ColourModel, NamedModel
+
+    torch.manual_seed(0)
+    net = DenseObjectNet(NetworkConfig(backbone="resnet18", descriptor_dim=5, imagenet=False))
+    don = DescriptorModel.wrap(net, "cpu")
+    return [NamedModel("don-untrained", don, kernel=0.25), NamedModel("colour", ColourModel(), 0.1)]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--clicks", type=int, default=60)
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (as serve)")
+    args = parser.parse_args()
+    import torch
+
+    torch.set_num_threads(args.threads)
+
+    from playwright.sync_api import sync_playwright
+    from test_app_support import (
+        free_port,
+        hide_notifications,
+        launch_chromium,
+        make_dataset,
+        world_to_canvas,
+    )
+
+    from cadon_viz.viz.app import App, AppContext
+    from cadon_viz.viz.pure import uv_to_world
+
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.perf_counter()
+        ds = make_dataset(Path(tmp) / "ds", n_scenes=2, width=640, height=480, n_frames=4,
+                          voxel_size=0.006)
+        print(f"dataset: {time.perf_counter() - t:.1f} s", flush=True)
+        app = App(AppContext.create(ds, _models()), host="127.0.0.1", port=free_port())
+        try:
+            with sync_playwright() as p:
+                browser = launch_chromium(p)
+                page = browser.new_page(viewport={"width": 1280, "height": 800})
+                page.goto(app.url)
+                session = app.wait_for_sessions(1, timeout=60)[0]
+                page.wait_for_selector("canvas", timeout=60_000)
+                hide_notifications(page)
+                t = time.perf_counter()
+                session.show("Match")  # describes source and target (not timed)
+                print(f"describe + layout: {time.perf_counter() - t:.1f} s", flush=True)
+                page.wait_for_function(
+                    "t => document.body.innerText.includes(t)",
+                    arg="Click a pixel of the source image.", timeout=60_000)
+                cam = session.client.camera
+                time.sleep(2.0)
+                match = session.match
+                rng = np.random.default_rng(0)
+                browser_ms = []
+                box = page.locator("canvas").first.bounding_box()
+                for i in range(args.clicks + 3):
+                    u, v = int(rng.integers(20, 620)), int(rng.integers(20, 460))
+                    x, y = world_to_canvas(cam, uv_to_world(match.source_plane, u, v), box)
+                    n = match.clicks + 1
+                    t0 = time.perf_counter()
+                    page.mouse.click(x, y)
+                    page.wait_for_function("t => document.body.innerText.includes(t)",
+                                           arg=f"Click {n}:", timeout=30_000, polling=5)
+                    if i >= 3:  # warm-up clicks are not counted
+                        browser_ms.append((time.perf_counter() - t0) * 1000.0)
+                server_ms = list(match.latencies_ms)[3:]
+                browser.close()
+        finally:
+            app.stop()
+    s, b = np.asarray(server_ms), np.asarray(browser_ms)
+    result = {
+        "server_p50_ms": round(float(np.percentile(s, 50)), 2),
+        "server_p95_ms": round(float(np.percentile(s, 95)), 2),
+        "browser_p50_ms": round(float(np.percentile(b, 50)), 2),
+        "browser_p95_ms": round(float(np.percentile(b, 95)), 2),
+        "clicks": len(b),
+        "resolution": "640x480",
+        "models": 2,
+        "targets": 1,
+        "server_target_met": bool(np.percentile(s, 95) <= 30.0),
+        "browser_target_met": bool(np.percentile(b, 95) <= 150.0),
+    }
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()
