@@ -52,7 +52,10 @@ def transform_points(T_a_b: Array, points_b: Array) -> Array:
     """
     R = T_a_b[..., :3, :3]
     t = T_a_b[..., :3, 3]
-    return points_b @ _swap_last(R) + t[..., None, :]
+    Rt = _swap_last(R)
+    # A transposed view makes numpy's matmul take a slow strided path (10x on 300k points).
+    Rt = Rt.contiguous() if _is_torch(Rt) else np.ascontiguousarray(Rt)
+    return points_b @ Rt + t[..., None, :]
 
 
 def _swap_last(x: Array) -> Array:

@@ -94,28 +94,38 @@ def default_mesh_path(scene_dir: Path) -> Path:
 # --------------------------------------------------------------------------- atomic writes
 
 
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Writes ``data`` to ``path`` through a temporary file and a rename."""
+def atomic_write_bytes(path: Path, data: bytes, fsync: bool = False) -> None:
+    """Writes ``data`` to ``path`` through a temporary file and a rename.
+
+    A reader, or the next run after a kill, sees the old file or the new one, never a
+    mix. ``fsync=True`` also survives a power cut (at about 8 ms a file here); dataset
+    frames skip it, label saves use it.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
+            if fsync:
+                f.flush()
+                os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
 
 
-def atomic_write_text(path: Path, text: str) -> None:
-    atomic_write_bytes(path, text.encode("utf-8"))
+def atomic_write_text(path: Path, text: str, fsync: bool = False) -> None:
+    atomic_write_bytes(path, text.encode("utf-8"), fsync)
 
 
-def atomic_write_yaml(path: Path, data: Any) -> None:
-    atomic_write_text(path, yaml.safe_dump(data, sort_keys=False, default_flow_style=None))
+def atomic_write_yaml(path: Path, data: Any, fsync: bool = False) -> None:
+    atomic_write_text(path, dump_yaml(data), fsync)
+
+
+def dump_yaml(data: Any) -> str:
+    return yaml.safe_dump(data, sort_keys=False, default_flow_style=None)
 
 
 def write_png(path: Path, image: np.ndarray) -> None:
@@ -367,11 +377,13 @@ def read_pose_data(path: Path) -> dict[int, np.ndarray]:
     return dict(sorted(poses.items()))
 
 
+def pose_entry_text(index: int, T: np.ndarray) -> str:
+    """One frame's ``pose_data.yaml`` entry as yaml text (entries concatenate into the file)."""
+    entry = matrix_to_pose_entry(T)
+    entry["rgb_image_filename"] = f"{index:06d}_rgb.png"
+    entry["depth_image_filename"] = f"{index:06d}_depth.png"
+    return dump_yaml({int(index): entry})
+
+
 def write_pose_data(path: Path, poses: dict[int, np.ndarray]) -> None:
-    data = {}
-    for index in sorted(poses):
-        entry = matrix_to_pose_entry(poses[index])
-        entry["rgb_image_filename"] = f"{index:06d}_rgb.png"
-        entry["depth_image_filename"] = f"{index:06d}_depth.png"
-        data[int(index)] = entry
-    atomic_write_yaml(path, data)
+    atomic_write_text(path, "".join(pose_entry_text(i, poses[i]) for i in sorted(poses)))

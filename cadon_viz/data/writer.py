@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from cadon_viz.data import layout
 from cadon_viz.data.scene import Scene, SceneMeta
@@ -40,6 +41,14 @@ class SceneWriter:
         self.poses: dict[int, np.ndarray] = (
             layout.read_pose_data(pose_file) if pose_file.is_file() else {}
         )
+        # Committed entries keep the exact text they were written with (a resumed scene's
+        # file is byte-identical to an uninterrupted one), and committing a frame costs one
+        # serialised entry, not a re-dump of the whole file.
+        self._entries: dict[int, str] = {}
+        if self.poses:
+            raw = layout.read_yaml(pose_file)
+            for key, value in raw.items():
+                self._entries[int(key)] = layout.dump_yaml({int(key): value})
 
     def write_meta(self, meta: SceneMeta) -> None:
         layout.atomic_write_yaml(layout.scene_meta_path(self.scene_dir), meta.to_dict())
@@ -74,8 +83,14 @@ class SceneWriter:
             layout.write_instance_mask(layout.instance_mask_path(d, index), instance_mask)
         if canonical is not None:
             layout.write_canonical(layout.canonical_path(d, index), canonical)
-        self.poses[int(index)] = np.asarray(T_world_camera, dtype=np.float64)
-        layout.write_pose_data(layout.pose_data_path(d), self.poses)
+        T = np.asarray(T_world_camera, dtype=np.float64)
+        self._entries[int(index)] = layout.pose_entry_text(int(index), T)
+        # read back through the same text, so in-memory poses equal what a reader gets
+        self.poses[int(index)] = layout.pose_entry_to_matrix(
+            next(iter(yaml.safe_load(self._entries[int(index)]).values()))
+        )
+        text = "".join(self._entries[i] for i in sorted(self._entries))
+        layout.atomic_write_text(layout.pose_data_path(d), text)
 
     def scene(self) -> Scene:
         return Scene(self.scene_dir)
