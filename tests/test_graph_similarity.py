@@ -183,8 +183,12 @@ def test_batched_assignment_many_random_problems_exactly():
     expected = [_scipy_min(c, r, q) for c, r, q in zip(cost, rows, cols, strict=True)]
     np.testing.assert_array_equal(value, expected)
     assert permutations(5).shape == (120, 5)
-    with pytest.raises(ValueError, match="too many"):
-        batched_min_assignment(np.zeros((1, 7, 7)))
+    big = rng.random((20, 7, 7))  # beyond enumeration: scipy one by one, same answers
+    value7, match7 = batched_min_assignment(big, np.full(20, 7), np.full(20, 4))
+    np.testing.assert_array_equal(value7, [_scipy_min(c, 7, 4) for c in big])
+    assert ((match7 >= 0).sum(1) == 4).all()
+    with pytest.raises(ValueError, match="rows and cols"):
+        batched_min_assignment(np.zeros((1, 3, 3)), [0], [3])
 
 
 def small_graph() -> SimilarityGraph:

@@ -72,7 +72,8 @@ def batched_min_assignment(
     """Minimum-cost matchings of ``P`` small problems, vectorised.
 
     Args:
-        cost: ``(P, k, k)`` costs, ``k <= MAX_ENUMERATED``.
+        cost: ``(P, k, k)`` costs; for ``k > MAX_ENUMERATED`` the problems are handed to
+            scipy one by one (correct, but a Python loop).
         rows: ``(P,)`` real rows per problem (default ``k``); the real block is the top-left
             ``rows x cols`` corner.
         cols: ``(P,)`` real columns per problem (default ``k``).
@@ -87,12 +88,12 @@ def batched_min_assignment(
     if cost.ndim != 3 or cost.shape[1] != cost.shape[2]:
         raise ValueError(f"cost must be (P, k, k), got {cost.shape}")
     n, k = cost.shape[0], cost.shape[1]
-    if k > MAX_ENUMERATED:
-        raise ValueError(f"k = {k} > {MAX_ENUMERATED}: too many permutations to enumerate")
     rows = np.full(n, k, dtype=np.int64) if rows is None else np.asarray(rows, dtype=np.int64)
     cols = np.full(n, k, dtype=np.int64) if cols is None else np.asarray(cols, dtype=np.int64)
     if ((rows < 1) | (rows > k) | (cols < 1) | (cols > k)).any():
         raise ValueError("rows and cols must lie in [1, k]")
+    if k > MAX_ENUMERATED:
+        return _one_by_one(cost, rows, cols)
     perms, sel = permutations(k), _selector(k)
     value = np.empty(n)
     match = np.full((n, k), -1, dtype=np.int64)
@@ -104,4 +105,18 @@ def batched_min_assignment(
         taken = np.take_along_axis(cost[s : s + chunk], best[:, :, None], 2)[:, :, 0]
         value[s : s + chunk] = np.where(real, taken, 0.0).sum(1)
         match[s : s + chunk] = np.where(real, best, -1)
+    return value, match
+
+
+def _one_by_one(
+    cost: np.ndarray, rows: np.ndarray, cols: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    from scipy.optimize import linear_sum_assignment
+
+    value = np.empty(len(cost))
+    match = np.full(cost.shape[:2], -1, dtype=np.int64)
+    for p, (c, a, b) in enumerate(zip(cost, rows, cols, strict=True)):
+        r, q = linear_sum_assignment(c[:a, :b])
+        value[p] = c[r, q].sum()
+        match[p, r] = q
     return value, match

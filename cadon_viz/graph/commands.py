@@ -69,7 +69,10 @@ def graph(
             return 1
         feat = make_featuriser(
             featuriser,
-            FeaturiserConfig(seed, weights, crop_size, batch_size, device),
+            FeaturiserConfig(
+                seed=seed, weights=weights, crop_size=crop_size, batch_size=batch_size,
+                device=device,
+            ),
         )
         total = sum(min(len(s), max_frames or len(s)) for s in scenes)
         with tqdm(total=total, desc=f"features ({featuriser})", unit="frame", disable=quiet) as bar:
@@ -88,7 +91,9 @@ def graph(
         bars[stage].n = done
         bars[stage].refresh()
 
-    config = GraphConfig(n_local, n_global, lam, w_plus, scale, seed)
+    config = GraphConfig(
+        n_local=n_local, n_global=n_global, lam=lam, w_plus=w_plus, scale=scale, seed=seed
+    )
     result = build_similarity_graph(
         frames.features, frames.sequence, frames.names, frames.labels, frames.objects,
         config, featuriser, progress,

@@ -22,6 +22,7 @@ would take.
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable
 
 import numpy as np
@@ -29,6 +30,21 @@ import torch
 
 Progress = Callable[[str, int, int], None]
 """Progress callback ``(stage, done, total)``; the maths stays free of any I/O."""
+
+
+@contextlib.contextmanager
+def single_thread():
+    """Runs torch ops on one intra-op thread, then restores the previous setting.
+
+    Used for loops of many small sequential ops (k-means++ seeding), where thread
+    synchronisation costs more than it gains, by a factor of ten or more on a busy machine.
+    """
+    previous = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(previous)
 
 
 def _generator(seed: int) -> torch.Generator:
@@ -81,7 +97,14 @@ def batched_kmeans_pp(
     Returns:
         ``(B, k, F)`` initial centres, each a point of its problem.
     """
-    n_cand = candidates or 2 + int(np.log(k))
+    with single_thread():
+        return _kmeans_pp(x, valid, k, gen, candidates or 2 + int(np.log(k)), sketch_dim)
+
+
+def _kmeans_pp(
+    x: torch.Tensor, valid: torch.Tensor, k: int, gen: torch.Generator, n_cand: int,
+    sketch_dim: int,
+) -> torch.Tensor:
     full = x
     if k * n_cand > 2 * sketch_dim and x.shape[-1] > sketch_dim:
         proj = torch.randn((x.shape[-1], sketch_dim), generator=gen) / np.sqrt(sketch_dim)

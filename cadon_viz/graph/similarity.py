@@ -37,13 +37,16 @@ import dataclasses
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import torch
 
 from cadon_viz.graph.assignment import batched_min_assignment
 from cadon_viz.graph.kmeans import Progress, global_kmeans, local_kmeans
+
+if TYPE_CHECKING:
+    from cadon_viz.graph.walks import GraphWalker
 
 WPlusKind = Literal["cooccurrence", "intersection"]
 ScaleKind = Literal["rms", "none"]
@@ -216,7 +219,7 @@ class SimilarityGraph:
     def __len__(self) -> int:
         return len(self.names)
 
-    def walker(self, p: float = 0.5, length: int = 1):  # -> walks.GraphWalker
+    def walker(self, p: float = 0.5, length: int = 1) -> GraphWalker:
         """A :class:`cadon_viz.graph.walks.GraphWalker` on this graph."""
         from cadon_viz.graph.walks import GraphWalker
 
@@ -324,12 +327,14 @@ def build_similarity_graph(
     )
 
 
-def feature_scale(features: np.ndarray, max_rows: int = 20000) -> float:
+def feature_scale(features: np.ndarray, max_rows: int = 4096) -> float:
     """``1 / sqrt(mean over dimensions of the per-dimension variance)``; 1 for constant data.
 
-    Estimated on at most ``max_rows`` evenly strided frames (the estimate of one number from
-    millions of values is accurate long before that).
+    Estimated on at most ``max_rows`` evenly strided frames: one number from millions of
+    values (4,096 x F) is accurate to well under a percent, and this stays cheap at any N.
     """
-    x = np.asarray(features)[:: max(1, -(-len(features) // max_rows))].astype(np.float64)
-    var = float(x.var(0).mean()) if len(x) > 1 else 0.0
+    x = np.asarray(features)[:: max(1, -(-len(features) // max_rows))]
+    if len(x) < 2:
+        return 1.0
+    var = float(torch.from_numpy(np.ascontiguousarray(x, dtype=np.float32)).double().var(0).mean())
     return 1.0 / np.sqrt(var) if var > 0 else 1.0
