@@ -163,3 +163,18 @@ def test_descriptor_cache_computes_once(tmp_path):
     b = cache.get(key, "p")
     assert a is b and cache.computed == 1 and isinstance(a, torch.Tensor)
     assert a.shape == (2, 24, 32)
+
+
+def test_graph_node_labels(tmp_path):
+    from test_app_support import make_dataset, make_graph
+
+    from cadon_viz.viz.app import AppContext
+    from cadon_viz.viz.models import standin_models
+    from cadon_viz.viz.panels.graph import node_labels
+
+    ds = make_dataset(tmp_path, n_scenes=4, width=32, height=24, n_frames=3, mesh=False)
+    graph = make_graph(ds)
+    ctx = AppContext.create(ds, standin_models(), graph=graph)
+    assert node_labels(graph, ctx, "category") == ["ball", "orb", "ball", "orb"]
+    assert node_labels(graph, ctx, "instance") == ["ball_0", "orb_1", "ball_2", "orb_3"]
+    assert len(node_labels(graph, ctx, "class")) == 4

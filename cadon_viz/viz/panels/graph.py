@@ -45,20 +45,12 @@ def node_labels(graph, ctx: AppContext, by: str) -> list[str]:
 
 
 def discovered_classes(graph) -> np.ndarray | None:
-    """Class per node from the graph stage's class discovery, when it is available."""
-    clusters = getattr(graph, "classes", None)
-    if clusters is not None:
-        return np.asarray(clusters)
+    """Class per node from the graph stage's class discovery (Louvain on W), if available."""
     try:
-        from cadon_viz.graph import classes as graph_classes
+        from cadon_viz.graph.classes import discover_classes
     except ImportError:
         return None
-    for name in ("discover_classes", "discover"):
-        fn = getattr(graph_classes, name, None)
-        if fn is not None:
-            result = fn(graph)
-            return np.asarray(getattr(result, "labels", result))
-    return None
+    return np.asarray(discover_classes(np.asarray(graph.W), np.asarray(graph.W_minus)).labels)
 
 
 class GraphPanel(Panel):
