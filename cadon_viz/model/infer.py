@@ -104,10 +104,22 @@ class DescriptorModel:
 # --------------------------------------------------------------------------- per-click maths
 
 
+def squared_distance_image(query: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """``(H, W)`` squared distance from a ``(D,)`` query to every pixel of ``(D, H, W)``.
+
+    Accumulates one channel at a time in place: no ``(D, H, W)`` temporary.
+    """
+    query = query.to(target.device, torch.float32)
+    acc = torch.zeros(target.shape[1:], device=target.device, dtype=torch.float32)
+    for d in range(target.shape[0]):
+        diff = target[d].float() - query[d]
+        acc.addcmul_(diff, diff)
+    return acc
+
+
 def distance_image(query: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     """``(H, W)`` Euclidean distance from a ``(D,)`` query to every pixel of ``(D, H, W)``."""
-    diff = target.float() - query.float().view(-1, 1, 1)
-    return torch.sqrt((diff * diff).sum(0))
+    return squared_distance_image(query, target).sqrt_()
 
 
 def best_match(
@@ -123,16 +135,15 @@ def best_match(
     Returns:
         ``((u, v), distance)``; distance is ``inf`` (pixel (-1, -1)) if the mask is empty.
     """
-    dist = distance_image(query, target)
+    dist = squared_distance_image(query, target)
     if mask is not None:
-        dist = torch.where(torch.as_tensor(mask, device=dist.device).bool(), dist,
-                           torch.full_like(dist, float("inf")))
+        dist.masked_fill_(~torch.as_tensor(mask, device=dist.device).bool(), float("inf"))
     flat = int(torch.argmin(dist))
     width = dist.shape[1]
     best = float(dist.view(-1)[flat])
     if not np.isfinite(best):
         return (-1, -1), float("inf")
-    return (flat % width, flat // width), best
+    return (flat % width, flat // width), float(np.sqrt(best))
 
 
 def distance_heatmap(query: torch.Tensor, target: torch.Tensor, kernel: float = 0.25):

@@ -1,0 +1,118 @@
+"""Benchmark: one full training step against the network's pure forward + backward.
+
+The full step samples a frame pair, finds correspondences, augments, runs the
+network, sums the loss terms, back-propagates and steps Adam (with the
+learning-rate schedule). The pure network runs forward + backward of a trivial
+loss on the same images. Data is generated (an analytic textured scene in a
+temporary folder), so no argument is needed. The last stdout line is JSON.
+
+    .venv/bin/python bench/train_step.py [--device cuda] [--height 120 --width 160]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from cadon_viz.data import Dataset  # noqa: E402
+from cadon_viz.model.loss import total_loss  # noqa: E402
+from cadon_viz.model.network import DenseObjectNet, NetworkConfig  # noqa: E402
+from cadon_viz.train.config import TrainConfig  # noqa: E402
+from cadon_viz.train.loop import make_optimizer  # noqa: E402
+from cadon_viz.train.variants import VariantContext, make_variant, step_random  # noqa: E402
+from tests.don_scenes import write_textured_dataset  # noqa: E402
+
+
+def _sync(device: torch.device) -> None:
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
+    parser.add_argument("--backbone", default="resnet34")
+    parser.add_argument("--height", type=int, default=120)
+    parser.add_argument("--width", type=int, default=160)
+    parser.add_argument("--batch-pairs", type=int, default=1)
+    parser.add_argument("--repeats", type=int, default=12)
+    args = parser.parse_args()
+    device = torch.device(args.device)
+    torch.manual_seed(0)
+    with tempfile.TemporaryDirectory() as tmp:
+        root = write_textured_dataset(Path(tmp) / "data", n_scenes=1, n_frames=12,
+                                      width=args.width, height=args.height)
+        config = TrainConfig(
+            height=args.height, width=args.width, batch_size=args.batch_pairs,
+            network=NetworkConfig(backbone=args.backbone, imagenet=False),
+        )
+        network = DenseObjectNet(config.network).to(device).train()
+        optimizer, schedule = make_optimizer(network, config)
+        sampler = make_variant("don", VariantContext(Dataset.open(root), config, device))
+
+        def full_step(step: int) -> float:
+            _sync(device)
+            t0 = time.perf_counter()
+            batch = sampler.sample(step, step_random(0, step, 0, device))
+            descriptors = network(batch.images)
+            loss, _ = total_loss(descriptors, batch.terms, config.margin)
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            optimizer.step()
+            schedule.step()
+            _sync(device)
+            return time.perf_counter() - t0
+
+        images = sampler.sample(0, step_random(0, 0, 0, device)).images
+
+        def net_step() -> float:
+            _sync(device)
+            t0 = time.perf_counter()
+            descriptors = network(images)
+            network.zero_grad(set_to_none=True)
+            descriptors.square().mean().backward()
+            _sync(device)
+            return time.perf_counter() - t0
+
+        for step in range(3):  # warm-up (and fill the frame cache)
+            full_step(step), net_step()
+        for step in range(12):  # every frame cached, so disk reads are not timed
+            sampler.sample(step, step_random(0, step, 0, device))
+        step_times, net_times = [], []
+        for i in range(args.repeats):  # interleaved, so drift hits both alike
+            step_times.append(full_step(100 + i))
+            net_times.append(net_step())
+        sample_times = []
+        for i in range(args.repeats):
+            _sync(device)
+            t0 = time.perf_counter()
+            sampler.sample(200 + i, step_random(0, 200 + i, 0, device))
+            _sync(device)
+            sample_times.append(time.perf_counter() - t0)
+    step_s, net_s = statistics.median(step_times), statistics.median(net_times)
+    result = {
+        "step_over_net": round(step_s / net_s, 4),
+        "step_s": round(step_s, 5),
+        "net_s": round(net_s, 5),
+        "sample_s": round(statistics.median(sample_times), 5),
+        "device": str(device) if device.type == "cpu" else torch.cuda.get_device_name(device),
+        "backbone": args.backbone,
+        "height": args.height,
+        "width": args.width,
+        "batch_pairs": args.batch_pairs,
+        "threads": torch.get_num_threads(),
+    }
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()
