@@ -48,4 +48,4 @@ def test_two_process_ddp_on_gloo(tmp_path):
     rank0, rank1 = (json.loads((sums / f"rank{r}.json").read_text()) for r in (0, 1))
     assert rank0 == pytest.approx(rank1, rel=1e-9)  # gradients were all-reduced
     saved = DescriptorModel.load(tmp_path / "run", "cpu").network
-    assert sum(float(p.double().sum()) for p in saved.parameters()) == pytest.approx(rank0)
+    assert sum(float(p.detach().double().sum()) for p in saved.parameters()) == pytest.approx(rank0)
