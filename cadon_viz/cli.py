@@ -34,6 +34,7 @@ COMMANDS: dict[str, Any] = {
 }
 
 LABEL_COMMANDS: dict[str, Any] = {
+    "serve": "cadon_viz.label.commands:serve",
     "export": "cadon_viz.label.commands:export",
     "import": "cadon_viz.label.commands:import_",
     "stats": "cadon_viz.label.commands:stats",

@@ -1,4 +1,4 @@
-"""``cadon-label export | import | stats`` (``serve`` lives with the app)."""
+"""``cadon-label serve | export | import | stats``."""
 
 from __future__ import annotations
 
@@ -122,3 +122,67 @@ def stats(
     complete = sum(r.labelled >= r.expected for r in rows)
     print(f"overall: {done}/{total} keypoints, {complete}/{len(rows)} images complete")
     return 0
+
+
+def serve(
+    dataset: tyro.conf.Positional[Path],
+    schema: Path,
+    out: Path,
+    host: str = "127.0.0.1",
+    port: int = 8080,
+    annotator: str | None = None,
+    kinds: Literal["all", "multi_object", "single_object"] = "all",
+) -> int:
+    """Serves the labelling tool: the viser app in labelling mode (localhost by default).
+
+    Every edit is appended to OUT/journal.jsonl and fsynced before the browser shows
+    "Saved"; OUT/session.yaml records the dataset and schema for export / import / stats.
+
+    Args:
+        dataset: Dataset folder in the Dense Object Nets layout.
+        schema: Schema yaml naming each category's keypoints (labelling/schemas/NAME.yaml).
+        out: Labelling folder (journal.jsonl, session.yaml), e.g. labelling/NAME/.
+        host: Interface to bind; give 0.0.0.0 only to serve other machines.
+        port: TCP port.
+        annotator: Name recorded with each label (default: $USER); editable in the browser.
+        kinds: Which scenes to offer: all (multi-object first), multi_object, single_object.
+    """
+    from cadon_viz.data import Dataset, DatasetError
+    from cadon_viz.label.context import LabelContext
+    from cadon_viz.label.io import load_schema
+    from cadon_viz.label.panel import LabelPanel
+    from cadon_viz.label.session import write_session
+    from cadon_viz.label.store import LabelStore
+    from cadon_viz.viz.app import App, AppContext
+
+    try:
+        ds = Dataset.open(dataset)
+        sch = load_schema(schema)
+        store = LabelStore(out)
+        labels = LabelContext(ds, sch, store, annotator or _user(), kinds)
+        if not labels.images():
+            raise DatasetError(ds.root, f"no {kinds} scenes to label")
+        write_session(out, ds.root, schema)
+    except DatasetError as e:
+        print(f"ERROR {e}")
+        return 1
+    ctx = AppContext.create(ds, [])
+    app = App(ctx, host=host, port=port,
+              panels={"Label": lambda c, client, _session: LabelPanel(c, client, labels)})
+    labels.watch(lambda: [s.panels["Label"] for s in app.sessions().values()])
+    print(f"cadon-label serving {ds.root} at {app.url}, labels in {out} "
+          f"({len(store.labels())} so far; Ctrl+C stops)", flush=True)
+    try:
+        app.wait()
+    finally:
+        labels.stop()
+    return 0
+
+
+def _user() -> str:
+    import getpass
+
+    try:
+        return getpass.getuser()
+    except (KeyError, OSError):
+        return "unknown"

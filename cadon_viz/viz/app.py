@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -31,6 +32,8 @@ if TYPE_CHECKING:
     from cadon_viz.viz.rerun_export import RerunLog
 
 PANELS = ("Scenes", "Match", "TSNE", "Graph")
+# name -> factory(ctx, client, session) of a panel; App(panels=...) replaces the default four.
+PanelFactories = dict[str, Callable[..., Any]]
 
 
 @dataclass(eq=False)
@@ -81,9 +84,16 @@ class AppContext:
 
 
 class ClientSession:
-    """Everything one browser tab selected, and its panels."""
+    """Everything one browser tab selected, and its panels.
 
-    def __init__(self, app: App, client: viser.ClientHandle):
+    Args:
+        app: The app.
+        client: The browser tab.
+        panels: Panel factories to build instead of the default four (e.g. labelling mode).
+    """
+
+    def __init__(self, app: App, client: viser.ClientHandle,
+                 panels: PanelFactories | None = None):
         from cadon_viz.viz.panels.graph import GraphPanel
         from cadon_viz.viz.panels.match import MatchPanel
         from cadon_viz.viz.panels.scenes import ScenesPanel
@@ -94,6 +104,13 @@ class ClientSession:
         self.lock = threading.RLock()
         self.active = ""
         ctx = app.ctx
+        if panels is not None:
+            if len(panels) > 1:
+                choose = client.gui.add_button_group("Panel", options=list(panels))
+                choose.on_click(lambda event: self.show(str(event.target.value)))
+            self.panels = {name: make(ctx, client, self) for name, make in panels.items()}
+            self.show(next(iter(panels)))
+            return
         switch = client.gui.add_button_group("Panel", options=list(PANELS))
         switch.on_click(lambda event: self.show(str(event.target.value)))
         self.panels = {
@@ -123,7 +140,7 @@ class ClientSession:
     def show(self, name: str) -> None:
         """Shows one panel (its GUI folder and scene nodes) and hides the others."""
         if name not in self.panels:
-            raise ValueError(f"unknown panel {name!r}; choose one of {PANELS}")
+            raise ValueError(f"unknown panel {name!r}; choose one of {tuple(self.panels)}")
         with self.lock:
             self.active = name
             for key, panel in self.panels.items():
@@ -143,12 +160,15 @@ class App:
         ctx: Shared state.
         host: Interface to bind (localhost unless asked otherwise).
         port: TCP port.
+        panels: Panel factories for every client instead of the default four panels.
     """
 
-    def __init__(self, ctx: AppContext, host: str = "127.0.0.1", port: int = 8080):
+    def __init__(self, ctx: AppContext, host: str = "127.0.0.1", port: int = 8080,
+                 panels: PanelFactories | None = None):
         import viser
 
         self.ctx = ctx
+        self.panel_factories = panels
         self._lock = threading.Lock()
         self._sessions: dict[int, ClientSession] = {}
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
@@ -168,7 +188,7 @@ class App:
         return f"http://{self.server.get_host()}:{self.port}"
 
     def _connect(self, client: viser.ClientHandle) -> None:
-        session = ClientSession(self, client)
+        session = ClientSession(self, client, self.panel_factories)
         with self._lock:
             self._sessions[client.client_id] = session
 
