@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import tyro
 
@@ -13,7 +13,7 @@ from cadon_viz.train.config import DEFAULT_CONFIG, TrainConfig
 def train(
     dataset: tyro.conf.Positional[Path],
     out: Path,
-    variant: str = "don",
+    variant: Literal["don", "don-hard", "don-soft", "don-gt", "don-soft-gt"] = "don",
     config: Annotated[TrainConfig, tyro.conf.arg(name="")] = DEFAULT_CONFIG,
     rerun: Path | None = None,
     rerun_live: bool = False,
@@ -26,7 +26,8 @@ def train(
     Args:
         dataset: Dataset folder in the Dense Object Nets layout.
         out: Run folder for checkpoints and the final model.safetensors / model.json.
-        variant: Training variant: don (others as registered).
+        variant: don (Dense Object Nets), don-hard / don-soft (class-aware, self-supervised
+            through the similarity graph), don-gt / don-soft-gt (ground-truth classes).
         config: Training configuration (paper defaults).
         rerun: Log losses, descriptor images and matches to this .rrd file.
         rerun_live: Log to a live Rerun viewer (spawned if none is running).

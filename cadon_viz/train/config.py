@@ -14,6 +14,7 @@ from typing import Any
 from cadon_viz.model.augment import AugmentConfig
 from cadon_viz.model.correspondences import SamplingConfig
 from cadon_viz.model.network import NetworkConfig
+from cadon_viz.train.graph_setup import ClassAwareConfig
 
 
 @dataclass(frozen=True)
@@ -38,7 +39,9 @@ class TrainConfig:
         log_every: Steps between loss logs (progress bar and Rerun).
         image_log_every: Steps between descriptor-image logs to Rerun.
         max_cached_frames: Frames kept decoded in memory.
-        graph: Similarity graph used by the class-aware variants (ignored by ``don``).
+        graph: Similarity graph used by the class-aware variants (ignored by ``don``); built
+            from the training sequences and kept as ``graph.npz`` in the run when not given.
+        class_aware: Featuriser, K and walk settings of the class-aware variants.
         network: Network shape and initialisation.
         sampling: Correspondence counts and tests.
         augmentation: Augmentation strengths.
@@ -62,6 +65,7 @@ class TrainConfig:
     image_log_every: int = 250
     max_cached_frames: int = 4096
     graph: Path | None = None
+    class_aware: ClassAwareConfig = field(default_factory=ClassAwareConfig)
     network: NetworkConfig = field(default_factory=NetworkConfig)
     sampling: SamplingConfig = field(default_factory=SamplingConfig)
     augmentation: AugmentConfig = field(default_factory=AugmentConfig)

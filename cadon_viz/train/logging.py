@@ -61,7 +61,9 @@ class TrainLogger:
             return
         rr = self.rr
         self.rec.set_time("step", sequence=step)
-        half = images.shape[0] // 2
+        first = (matches.index_a == 0).nonzero().flatten()[: self.max_matches]
+        # B of the first pair: where its matches point (variants may stack more than A, B)
+        half = int(matches.index_b[first[0]]) if len(first) else images.shape[0] // 2
         a, b = _to_uint8(images[0]), _to_uint8(images[half])
         width = a.shape[1]
         self.rec.log("pair/images", rr.Image(np.concatenate([a, b], axis=1)))
@@ -69,12 +71,25 @@ class TrainLogger:
             [descriptors_to_rgb(descriptors[0]), descriptors_to_rgb(descriptors[half])], axis=1
         )
         self.rec.log("pair/descriptors", rr.Image(desc))
-        first = (matches.index_a == 0).nonzero().flatten()[: self.max_matches]
         if len(first):
             uv_a = matches.uv_a[first].detach().cpu().numpy()
             uv_b = matches.uv_b[first].detach().cpu().numpy() + np.array([width, 0.0])
             strips = np.stack([uv_a, uv_b], axis=1)
             self.rec.log("pair/images/matches", rr.LineStrips2D(strips, radii=0.5))
+
+    def graph(self, graph, min_weight: float = 0.0) -> None:
+        """The similarity graph: nodes labelled by category, edges where ``W > min_weight``."""
+        if not self.enabled or graph is None:
+            return
+        rr = self.rr
+        names = [str(n) for n in graph.names]
+        labels = [f"{n} ({c})" if c else n for n, c in
+                  zip(names, graph.labels or [None] * len(names), strict=True)]
+        self.rec.log("graph", rr.GraphNodes(names, labels=labels), static=True)
+        rows, cols = np.nonzero(np.triu(np.asarray(graph.W), 1) > min_weight)
+        self.rec.log("graph", rr.GraphEdges([(names[a], names[b]) for a, b in
+                                             zip(rows, cols, strict=True)],
+                                            graph_type="undirected"), static=True)
 
     def close(self) -> None:
         if self.rec is not None:

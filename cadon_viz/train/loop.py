@@ -148,9 +148,11 @@ def run_training(
         start = _resume(out, network, optimizer, schedule, config)
         distributed.barrier(info)  # nobody writes before everyone has read
         model = distributed.wrap(network, info)
+        out.mkdir(parents=True, exist_ok=True)
         sampler = make_variant(variant, VariantContext(ds, config, info.device, info.rank,
-                                                       info.world_size))
+                                                       info.world_size, out))
         logger = TrainLogger(rerun, rerun_live) if info.is_main else TrainLogger()
+        logger.graph(getattr(sampler, "graph", None))
         bar = tqdm(total=config.iterations, initial=start, desc=f"train {variant}",
                    disable=not (progress and info.is_main), dynamic_ncols=True)
         window: list[torch.Tensor] = []

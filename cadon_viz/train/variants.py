@@ -19,12 +19,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
 import torch
 
-from cadon_viz.data import Dataset, Scene
+from cadon_viz.data import Dataset, DatasetError, Scene
 from cadon_viz.model.augment import augment_pairs
 from cadon_viz.model.correspondences import Correspondences, PixelPairs, sample_correspondences
 from cadon_viz.model.loss import PairTerm
@@ -82,6 +83,7 @@ class VariantContext:
         device: Training device of this process.
         rank: Process rank (0 alone).
         world_size: Number of processes.
+        out: The run folder (variants keep what they build there, e.g. graph.npz).
     """
 
     dataset: Dataset
@@ -89,6 +91,7 @@ class VariantContext:
     device: torch.device
     rank: int = 0
     world_size: int = 1
+    out: Path | None = None
 
 
 VariantFactory = Callable[[VariantContext], Variant]
@@ -107,12 +110,19 @@ def register_variant(name: str) -> Callable[[VariantFactory], VariantFactory]:
     return wrap
 
 
+def _load_builtin() -> None:
+    # The class-aware variants register themselves on import; it imports this module.
+    import cadon_viz.train.class_aware  # noqa: F401
+
+
 def variant_names() -> list[str]:
+    _load_builtin()
     return sorted(_VARIANTS)
 
 
 def make_variant(name: str, context: VariantContext) -> Variant:
     """Builds the registered variant ``name``."""
+    _load_builtin()
     if name not in _VARIANTS:
         raise ValueError(f"unknown training variant {name!r}; known: {', '.join(variant_names())}")
     return _VARIANTS[name](context)
@@ -136,9 +146,18 @@ def don_terms(corr: Correspondences) -> tuple[PairTerm, ...]:
 
 
 def training_scenes(dataset: Dataset) -> list[Scene]:
-    """Single-object sequences when the dataset has any, else every scene."""
-    single = dataset.by_kind("single_object")
-    return single if single else list(dataset.scenes)
+    """The training-split single-object sequences; every scene if there are no sequences.
+
+    Raises:
+        DatasetError: when every sequence is held out (``split: test``).
+    """
+    if not dataset.by_kind("single_object"):
+        return list(dataset.scenes)
+    train = dataset.training_sequences()
+    if not train:
+        raise DatasetError(dataset.root, "every single-object sequence is in the test split; "
+                                         "nothing to train on")
+    return train
 
 
 class DonSampler:

@@ -1,0 +1,311 @@
+"""The class-aware training variants: DON+Hard, DON+Soft and their ground-truth twins.
+
+All four reuse the plain DON sampler for same-sequence pairs and add non-match
+terms between images of *different* sequences:
+
+* ``don-hard``: a projection net trained on graph triplets, then K-means of its
+  node embeddings into K classes. Each batch element is, with probability 1/2,
+  a same-sequence pair (matches + non-matches) or a different-sequence pair
+  (object-object non-matches only); a different-sequence pair whose classes
+  agree is skipped and replaced by a same-sequence pair.
+* ``don-gt``: the same with ground-truth categories as classes.
+* ``don-soft``: anchor frames A, P of one sequence and a frame N of a negative
+  sequence drawn from the graph; loss ``L_match(A,P) + L_nonmatch(A,P) +
+  c * L_nonmatch(A,N)`` with ``c`` the graph's confidence of the pair.
+* ``don-soft-gt``: negatives drawn uniformly, ``c = 1`` when the ground-truth
+  categories differ and 0 when they agree.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from cadon_viz.model.augment import augment_images, augment_pairs
+from cadon_viz.model.correspondences import PixelPairs, sample_correspondences
+from cadon_viz.model.loss import PairTerm
+from cadon_viz.train.variants import (
+    Batch,
+    DonSampler,
+    StepRandom,
+    Variant,
+    VariantContext,
+    don_terms,
+    register_variant,
+)
+
+log = logging.getLogger(__name__)
+
+
+def object_pixel_pairs(
+    masks_a: torch.Tensor, masks_b: torch.Tensor, n: int, generator: torch.Generator | None
+) -> PixelPairs:
+    """``n`` random (object pixel of A, object pixel of B) pairs per image pair.
+
+    Image pairs where either mask is empty contribute nothing.
+
+    Args:
+        masks_a: ``bool (p, H, W)``.
+        masks_b: ``bool (p, H, W)``.
+        n: Pairs per image pair.
+        generator: Random generator on the masks' device.
+    """
+    p, height, width = masks_a.shape
+    device = masks_a.device
+
+    def draw(masks: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        w = masks.reshape(p, -1).float()
+        ok = w.sum(1) > 0
+        w = torch.where(ok[:, None], w, torch.ones_like(w))
+        flat = torch.multinomial(w, n, replacement=True, generator=generator)
+        uv = torch.stack([flat % width, flat // width], dim=-1).float()
+        return uv, ok
+
+    uv_a, ok_a = draw(masks_a)
+    uv_b, ok_b = draw(masks_b)
+    pair = torch.arange(p, device=device)[:, None].expand(p, n)
+    keep = (ok_a & ok_b)[:, None].expand(p, n)
+    return PixelPairs(uv_a[keep].reshape(-1, 2), uv_b[keep].reshape(-1, 2), pair[keep])
+
+
+def _keep_pairs(pairs: PixelPairs, allowed: torch.Tensor) -> PixelPairs:
+    return pairs.select(allowed[pairs.pair])
+
+
+@dataclass(frozen=True)
+class SequenceClasses:
+    """A class per training sequence and where it came from (for logs and tests)."""
+
+    classes: np.ndarray  # (n_scenes,) int64
+    source: str  # "graph" or "ground truth"
+    graph: object | None = None  # the SimilarityGraph they came from
+
+
+def ground_truth_classes(scenes) -> SequenceClasses:
+    """Category labels from scene.yaml as integer classes.
+
+    Raises:
+        ValueError: naming the first sequence without a category.
+    """
+    names = []
+    for s in scenes:
+        objects = s.meta.objects
+        if not objects or objects[0].category is None:
+            raise ValueError(f"{s.path}: the ground-truth variants need a category in scene.yaml")
+        names.append(objects[0].category)
+    codes = {n: i for i, n in enumerate(sorted(set(names)))}
+    return SequenceClasses(np.array([codes[n] for n in names], dtype=np.int64), "ground truth")
+
+
+class HardSampler(DonSampler):
+    """DON+Hard / DON+GT: same-sequence pairs, and different-class pairs as non-matches.
+
+    Args:
+        context: Dataset, configuration and device.
+        classes: ``classes(scenes)``: one class per training sequence (``self.scenes`` order).
+    """
+
+    def __init__(self, context: VariantContext, classes):
+        super().__init__(context)
+        found = classes(self.scenes)
+        self.classes, self.graph = found.classes, found.graph
+        if len(self.classes) != len(self.scenes):
+            raise ValueError(f"{len(self.classes)} classes for {len(self.scenes)} sequences")
+        self.frames_per_scene = np.array([len(s.frames) for s in self.scenes])
+        self.cross_pairs = context.config.sampling.num_nonmatch_object
+
+    def sample(self, step: int, random: StepRandom) -> Batch:
+        chosen = self.draw_pairs(random)  # same-sequence pairs, one per element
+        n_scenes = len(self.scenes)
+        cross = np.zeros(len(chosen), dtype=bool)
+        keys_b, skipped = [], 0
+        for k, (s, _, j) in enumerate(chosen):
+            if n_scenes > 1 and random.host.random() < 0.5:
+                other = int(random.host.integers(n_scenes - 1))
+                other += other >= s  # uniform over the other sequences
+                if self.classes[other] != self.classes[s]:
+                    cross[k] = True
+                    keys_b.append((other, int(random.host.integers(self.frames_per_scene[other]))))
+                    continue
+                skipped += 1
+            keys_b.append((s, j))
+        a = self.store.batch([(s, i) for s, i, _ in chosen], self.device)
+        b = self.store.batch(keys_b, self.device)
+        corr = sample_correspondences(
+            a.depth, a.mask, a.K, a.T_world_camera, b.depth, b.mask, b.K, b.T_world_camera,
+            self.config.sampling, random.device,
+        )
+        images_a, images_b = a.rgb.float() / 255.0, b.rgb.float() / 255.0
+        masks_a, masks_b = a.mask, b.mask
+        if self.config.augment:
+            images_a, masks_a, images_b, masks_b, corr = augment_pairs(
+                images_a, masks_a, images_b, masks_b, corr, self.config.augmentation,
+                random.device,
+            )
+        same = torch.as_tensor(~cross, device=self.device)
+        p = len(chosen)
+        terms = tuple(_filter_terms(don_terms(corr), same))
+        across = object_pixel_pairs(masks_a, masks_b, self.cross_pairs, random.device)
+        across = _keep_pairs(across, torch.as_tensor(cross, device=self.device))
+        terms += (PairTerm("nonmatch_cross_class", "nonmatch", across.pair, across.uv_a,
+                           across.pair + p, across.uv_b),)
+        info = {
+            "frames": [(self.scenes[s].name, self.scenes[keys_b[k][0]].name)
+                       for k, (s, _, _) in enumerate(chosen)],
+            "cross_class": cross.tolist(),
+            "skipped_same_class": skipped,
+        }
+        return Batch(torch.cat([images_a, images_b]), torch.cat([masks_a, masks_b]), terms, info)
+
+
+def _filter_terms(terms: tuple[PairTerm, ...], allowed: torch.Tensor):
+    """Keeps the pixel pairs of terms whose image pair (``index_a < p``) is allowed."""
+    for t in terms:
+        keep = allowed[t.index_a]
+        yield PairTerm(t.name, t.kind, t.index_a[keep], t.uv_a[keep], t.index_b[keep],
+                       t.uv_b[keep], None if t.weight is None else t.weight[keep], t.scale)
+
+
+class SoftSampler(DonSampler):
+    """DON+Soft / DON+Soft+GT: triplets (A, P same sequence; N negative) weighted by ``c``.
+
+    Args:
+        context: Dataset, configuration and device.
+        negative: ``negative(scenes)`` returning ``draw(anchor, rng) -> (sequence, c)``: the
+            negative sequence of an anchor sequence and its weight.
+    """
+
+    def __init__(self, context: VariantContext, negative):
+        super().__init__(context)
+        self.negative = negative(self.scenes)
+        self.graph = getattr(self.negative, "graph", None)
+        self.frames_per_scene = np.array([len(s.frames) for s in self.scenes])
+        self.negative_pairs = context.config.sampling.num_nonmatch_object
+
+    def sample(self, step: int, random: StepRandom) -> Batch:
+        chosen = self.draw_pairs(random)
+        negatives = [self.negative(s, random.host) for s, _, _ in chosen]
+        keys_n = [(n, int(random.host.integers(self.frames_per_scene[n]))) for n, _ in negatives]
+        weights = np.array([c for _, c in negatives], dtype=np.float32)
+        a = self.store.batch([(s, i) for s, i, _ in chosen], self.device)
+        b = self.store.batch([(s, j) for s, _, j in chosen], self.device)
+        q = self.store.batch(keys_n, self.device)
+        corr = sample_correspondences(
+            a.depth, a.mask, a.K, a.T_world_camera, b.depth, b.mask, b.K, b.T_world_camera,
+            self.config.sampling, random.device,
+        )
+        images_a, images_b, images_n = (x.rgb.float() / 255.0 for x in (a, b, q))
+        masks_a, masks_b, masks_n = a.mask, b.mask, q.mask
+        if self.config.augment:
+            images_a, masks_a, images_b, masks_b, corr = augment_pairs(
+                images_a, masks_a, images_b, masks_b, corr, self.config.augmentation,
+                random.device,
+            )
+            images_n, masks_n, _ = augment_images(images_n, masks_n, self.config.augmentation,
+                                                  random.device)
+        p = len(chosen)
+        pairs = object_pixel_pairs(masks_a, masks_n, self.negative_pairs, random.device)
+        w = torch.as_tensor(weights, device=self.device)[pairs.pair]
+        negative = PairTerm("nonmatch_negative", "nonmatch", pairs.pair, pairs.uv_a,
+                            pairs.pair + 2 * p, pairs.uv_b, weight=w)
+        info = {
+            "frames": [(self.scenes[s].name, self.scenes[n].name) for (s, _, _), (n, _) in
+                       zip(chosen, negatives, strict=True)],
+            "negative_weight": weights.tolist(),
+        }
+        return Batch(torch.cat([images_a, images_b, images_n]),
+                     torch.cat([masks_a, masks_b, masks_n]), (*don_terms(corr), negative), info)
+
+
+# --------------------------------------------------------------------------- factories
+
+
+def _graph(context: VariantContext, scenes):
+    from cadon_viz.train.graph_setup import training_graph
+
+    out = getattr(context, "out", None)
+    save_to = Path(out) / "graph.npz" if out is not None and context.rank == 0 else None
+    return training_graph(scenes, context.config.class_aware, context.config.graph,
+                          context.config.seed, save_to)
+
+
+def graph_classes(context: VariantContext, scenes) -> SequenceClasses:
+    """DON+Hard's classes: projection net on graph triplets, then K-means into K classes."""
+    from cadon_viz.graph.classes import kmeans_classes
+    from cadon_viz.graph.projection import train_projection
+
+    setup = _graph(context, scenes)
+    graph, cfg = setup.graph, context.config.class_aware
+    if setup.features is not None:
+        features, sequence = setup.features.features, setup.features.sequence
+    else:  # a loaded graph keeps its local centroids: one feature row per centroid
+        features = graph.local_centroids.reshape(-1, graph.local_centroids.shape[-1])
+        counts = graph.local_counts
+        valid = (np.arange(graph.local_centroids.shape[1])[None, :] < counts[:, None]).ravel()
+        sequence = np.repeat(np.arange(len(graph.names)), graph.local_centroids.shape[1])
+        features, sequence = features[valid], sequence[valid]
+    result = train_projection(features, graph, sequence, steps=cfg.projection_steps,
+                              seed=context.config.seed)
+    node_classes = kmeans_classes(result.node_embeddings, cfg.classes, seed=context.config.seed)
+    classes = node_classes[setup.node_of_scene]
+    log.info("DON+Hard: %d classes over %d sequences: %s", len(set(classes.tolist())),
+             len(scenes), np.bincount(classes).tolist())
+    return SequenceClasses(classes.astype(np.int64), "graph", graph)
+
+
+def graph_negatives(context: VariantContext, scenes):
+    """DON+Soft's negative draw: a walk on the graph, weighted by its confidence."""
+    setup = _graph(context, scenes)
+    cfg = context.config.class_aware
+    walker = setup.graph.walker(p=cfg.walk_p, length=cfg.walk_length)
+    conf = setup.graph.confidence
+
+    def negative(scene: int, rng: np.random.Generator) -> tuple[int, float]:
+        anchor = int(setup.node_of_scene[scene])
+        for _ in range(32):  # nodes outside the training set, or the anchor itself, redraw
+            node = walker.sample(anchor, rng).node
+            other = int(setup.scene_of_node[node])
+            if other >= 0 and other != scene:
+                return other, float(conf[anchor, node])
+        return scene, 0.0
+
+    negative.graph = setup.graph  # type: ignore[attr-defined]  (logged by the loop)
+    return negative
+
+
+def ground_truth_negatives(scenes):
+    """DON+Soft+GT's negative draw: uniform over other sequences, c = categories differ."""
+    classes = ground_truth_classes(scenes).classes
+
+    def negative(scene: int, rng: np.random.Generator) -> tuple[int, float]:
+        if len(classes) < 2:
+            return scene, 0.0
+        other = int(rng.integers(len(classes) - 1))
+        other += other >= scene
+        return other, float(classes[other] != classes[scene])
+
+    return negative
+
+
+@register_variant("don-hard")
+def _make_hard(context: VariantContext) -> Variant:
+    return HardSampler(context, lambda scenes: graph_classes(context, scenes))
+
+
+@register_variant("don-gt")
+def _make_gt(context: VariantContext) -> Variant:
+    return HardSampler(context, ground_truth_classes)
+
+
+@register_variant("don-soft")
+def _make_soft(context: VariantContext) -> Variant:
+    return SoftSampler(context, lambda scenes: graph_negatives(context, scenes))
+
+
+@register_variant("don-soft-gt")
+def _make_soft_gt(context: VariantContext) -> Variant:
+    return SoftSampler(context, ground_truth_negatives)

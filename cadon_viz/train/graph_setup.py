@@ -1,0 +1,106 @@
+"""The similarity graph of a class-aware training run: built (or loaded) once, then mapped
+onto the sampler's training sequences.
+
+Kept import-light: :class:`ClassAwareConfig` is part of the training configuration.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from cadon_viz.data import Scene
+    from cadon_viz.graph.similarity import SimilarityGraph
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class ClassAwareConfig:
+    """Settings of the class-aware variants (ignored by ``don``).
+
+    Attributes:
+        featuriser: Frame featuriser of the similarity graph (see ``cadon-viz graph --help``).
+        featuriser_weights: Weights file for featurisers that take one.
+        max_frames: Frames featurised per sequence (evenly spread).
+        classes: K, the number of classes DON+Hard's K-means forms.
+        projection_steps: Training steps of DON+Hard's projection net.
+        walk_p: Probability that DON+Soft's negative comes from the similar walk
+            (else from the confidence-weighted dissimilar draw).
+        walk_length: Steps of the similar walk.
+    """
+
+    featuriser: str = "resnet50-random"
+    featuriser_weights: Path | None = None
+    max_frames: int | None = 50
+    classes: int = 2
+    projection_steps: int = 500
+    walk_p: float = 0.5
+    walk_length: int = 1
+
+
+@dataclass(frozen=True, eq=False)
+class TrainingGraph:
+    """A graph with the node of every training sequence.
+
+    Attributes:
+        graph: The similarity graph.
+        node_of_scene: ``(n_scenes,)`` graph node of each training sequence.
+        scene_of_node: ``(n_nodes,)`` training sequence of each node, -1 if none.
+        features: Per-frame features the graph was built from (None when loaded).
+    """
+
+    graph: SimilarityGraph
+    node_of_scene: np.ndarray
+    scene_of_node: np.ndarray
+    features: object | None = None
+
+
+def _align(graph: SimilarityGraph, scenes: list[Scene], source: str) -> TrainingGraph:
+    index = {name: i for i, name in enumerate(graph.names)}
+    missing = [s.name for s in scenes if s.name not in index]
+    if missing:
+        raise ValueError(f"{source}: the graph has no node for training sequence(s) "
+                         f"{', '.join(missing[:5])}; rebuild it for this dataset")
+    node_of_scene = np.array([index[s.name] for s in scenes], dtype=np.int64)
+    scene_of_node = np.full(len(graph.names), -1, dtype=np.int64)
+    scene_of_node[node_of_scene] = np.arange(len(scenes))
+    return TrainingGraph(graph, node_of_scene, scene_of_node)
+
+
+def training_graph(
+    scenes: list[Scene], config: ClassAwareConfig, graph_path: Path | None, seed: int,
+    save_to: Path | None = None, device: str = "cpu",
+) -> TrainingGraph:
+    """Loads ``graph_path``, or builds the graph of ``scenes`` (and saves it to ``save_to``)."""
+    from cadon_viz.graph.similarity import GraphConfig, SimilarityGraph, build_similarity_graph
+
+    if graph_path is not None:
+        return _align(SimilarityGraph.load(graph_path), scenes, str(graph_path))
+    if save_to is not None and Path(save_to).is_file():
+        try:  # a resumed run reuses the graph it built before
+            return _align(SimilarityGraph.load(save_to), scenes, str(save_to))
+        except ValueError:
+            log.info("rebuilding %s: it does not cover the training sequences", save_to)
+    from cadon_viz.graph.features import FeaturiserConfig, featurise_sequences, make_featuriser
+
+    featuriser = make_featuriser(
+        config.featuriser,
+        FeaturiserConfig(seed=seed, weights=config.featuriser_weights, device=device),
+    )
+    log.info("building the similarity graph of %d sequences with %s", len(scenes),
+             config.featuriser)
+    feats = featurise_sequences(scenes, featuriser, max_frames=config.max_frames)
+    graph = build_similarity_graph(
+        feats.features, feats.sequence, feats.names, feats.labels, feats.objects,
+        GraphConfig(seed=seed), featuriser=config.featuriser,
+    )
+    if save_to is not None:
+        graph.save(save_to)
+    aligned = _align(graph, scenes, "built graph")
+    return TrainingGraph(aligned.graph, aligned.node_of_scene, aligned.scene_of_node, feats)

@@ -1,0 +1,126 @@
+"""The class-aware variants: their samplers yield the pairs they should, and each trains."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from cadon_viz.data import Dataset
+from cadon_viz.graph.similarity import SimilarityGraph
+from cadon_viz.model.network import NetworkConfig
+from cadon_viz.train.class_aware import (
+    HardSampler,
+    SoftSampler,
+    ground_truth_classes,
+    ground_truth_negatives,
+    object_pixel_pairs,
+)
+from cadon_viz.train.config import TrainConfig
+from cadon_viz.train.graph_setup import ClassAwareConfig
+from cadon_viz.train.loop import run_training
+from cadon_viz.train.variants import VariantContext, make_variant, step_random
+
+from synthetic import write_sphere_scene
+
+SMALL = TrainConfig(
+    iterations=2, batch_size=2, checkpoint_every=1000, height=36, width=48,
+    network=NetworkConfig(backbone="resnet18", imagenet=False),
+    class_aware=ClassAwareConfig(featuriser="raw", projection_steps=20, classes=2),
+)
+
+
+@pytest.fixture(scope="module")
+def spheres(tmp_path_factory):
+    root = tmp_path_factory.mktemp("class_aware")
+    for name, tint, cat in [("red_0", (1, 0.2, 0.2), "red"), ("red_1", (0.9, 0.3, 0.1), "red"),
+                            ("blue_0", (0.2, 0.2, 1), "blue"), ("blue_1", (0.1, 0.5, 1), "blue")]:
+        write_sphere_scene(root / name, n_frames=4, width=48, height=36, tint=tint,
+                           object_name=name, category=cat, floor_z=-0.1)
+    return Dataset.open(root)
+
+
+def context(dataset, config=SMALL, out=None):
+    return VariantContext(dataset, config, torch.device("cpu"), out=out)
+
+
+def test_object_pixel_pairs_lie_on_both_masks():
+    a = torch.zeros(2, 6, 8, dtype=torch.bool)
+    b = torch.zeros(2, 6, 8, dtype=torch.bool)
+    a[0, 1:3, 2:4] = True
+    b[0, 4, 5] = True
+    a[1, 0, 0] = True  # pair 1: B's mask is empty, so it yields nothing
+    pairs = object_pixel_pairs(a, b, 50, torch.Generator().manual_seed(0))
+    assert len(pairs) == 50 and (pairs.pair == 0).all()
+    assert a[0, pairs.uv_a[:, 1].long(), pairs.uv_a[:, 0].long()].all()
+    assert (pairs.uv_b == torch.tensor([5.0, 4.0])).all()
+
+
+def test_hard_sampler_never_pairs_sequences_whose_classes_agree(spheres):
+    sampler = HardSampler(context(spheres), ground_truth_classes)
+    classes = {s.name: c for s, c in zip(sampler.scenes, sampler.classes, strict=True)}
+    cross_seen = skipped = 0
+    for step in range(40):
+        batch = sampler.sample(step, step_random(0, step, 0, torch.device("cpu")))
+        for (a, b), cross in zip(batch.info["frames"], batch.info["cross_class"], strict=True):
+            if cross:
+                assert classes[a] != classes[b]
+                cross_seen += 1
+            else:
+                assert a == b  # same-sequence pair
+        skipped += batch.info["skipped_same_class"]
+        terms = {t.name: t for t in batch.terms}
+        cross_idx = {i for i, c in enumerate(batch.info["cross_class"]) if c}
+        assert set(terms["nonmatch_cross_class"].index_a.tolist()) <= cross_idx
+        assert not set(terms["match"].index_a.tolist()) & cross_idx
+    assert cross_seen > 10 and skipped > 5  # both branches ran
+
+
+def test_soft_sampler_negative_weight_is_the_confidence(spheres, tmp_path):
+    sampler = make_variant("don-soft", context(spheres, out=tmp_path))
+    graph = SimilarityGraph.load(tmp_path / "graph.npz")
+    node = {n: i for i, n in enumerate(graph.names)}
+    for step in range(10):
+        batch = sampler.sample(step, step_random(0, step, 0, torch.device("cpu")))
+        term = next(t for t in batch.terms if t.name == "nonmatch_negative")
+        assert (term.index_b >= 2 * len(batch.info["frames"])).all()
+        for k, ((a, n), w) in enumerate(zip(batch.info["frames"], batch.info["negative_weight"],
+                                            strict=True)):
+            assert a != n
+            assert w == pytest.approx(float(graph.confidence[node[a], node[n]]))
+            assert torch.allclose(term.weight[term.index_a == k], torch.tensor(w))
+
+
+def test_soft_gt_weight_is_one_exactly_across_categories(spheres):
+    sampler = SoftSampler(context(spheres), ground_truth_negatives)
+    category = {s.name: s.meta.objects[0].category for s in sampler.scenes}
+    weights = []
+    for step in range(20):
+        batch = sampler.sample(step, step_random(1, step, 0, torch.device("cpu")))
+        for (a, n), w in zip(batch.info["frames"], batch.info["negative_weight"], strict=True):
+            assert w == float(category[a] != category[n])
+            weights.append(w)
+    assert 0 < np.mean(weights) < 1
+
+
+@pytest.mark.parametrize("variant", ["don-hard", "don-gt", "don-soft", "don-soft-gt"])
+def test_each_variant_trains(spheres, tmp_path, variant):
+    result = run_training(spheres.root, tmp_path / variant, variant, SMALL, progress=False)
+    assert result.final_step == 2 and np.isfinite(result.final_loss)
+    assert result.model_path.is_file()
+    if variant in ("don-hard", "don-soft"):
+        assert (tmp_path / variant / "graph.npz").is_file()
+
+
+def test_soft_run_logs_the_graph_to_rerun(spheres, tmp_path):
+    from rerun.chunk import RrdReader
+
+    rrd = tmp_path / "train.rrd"
+    run_training(spheres.root, tmp_path / "run", "don-soft", SMALL, rerun=rrd, progress=False)
+    components: dict[str, set[str]] = {}
+    for chunk in RrdReader(rrd).stream():
+        components.setdefault(chunk.entity_path, set()).update(
+            chunk.to_record_batch().schema.names)
+    graph = " ".join(components.get("/graph", set()))
+    assert "GraphNodes" in graph and "GraphEdges" in graph, components.keys()
+    assert any(p.startswith("/loss") for p in components)
