@@ -227,14 +227,19 @@ class LabelPanel(Panel):
             before = self.labels.store.get(key)
             visibility = before.visibility if before is not None else 2
             label = Label(self.category(), u, v, visibility, self._annotator())
-            verb = "placed" if before is None else "moved"
-            if self._write(key, label, f"{verb} `{key.name}` of #{key.object_id} at "
-                                       f"({u:.1f}, {v:.1f})") and before is None:
-                names = self.schema.category(label.category).keypoints
-                done = {k.name for k in self._drawn if k.object_id == key.object_id}
-                self.name = next_name(names, done, key.name)
+            try:
+                self.labels.store.apply(key, label, self.client_key)
+            except (OSError, DatasetError) as e:
+                self.status_md.content = f"**NOT saved**: {e}"
+                return
+            if before is None:  # go on with the object's next keypoint to do
+                done = {k.name for k in image_labels(self.labels.store.labels(), self.image)
+                        if k.object_id == key.object_id}
+                self.name = next_name(self.schema.category(label.category).keypoints, done,
+                                      key.name)
                 self.name_dd.value = self.name
-                self._redraw(force=True)
+            verb = "placed" if before is None else "moved"
+            self._saved(f"{verb} `{key.name}` of #{key.object_id} at ({u:.1f}, {v:.1f})")
 
     def pick(self, u: float, v: float) -> None:
         """Selects the object under ``(u, v)`` and returns to Place mode."""
