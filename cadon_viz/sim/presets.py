@@ -30,8 +30,11 @@ class Preset:
         per_category: Instance classes per procedural category.
         sequences: Single-object sequences (instances are cycled through).
         frames: Frames per sequence.
-        test_sequences: Extra single-object sequences (new poses and views of the same
-            instance classes) marked ``split: test``; clutter scenes are test scenes too.
+        test_sequences: Extra single-object sequences marked ``split: test``: of the
+            held-out instances when ``held_out`` > 0, else new views of the training ones.
+            Clutter scenes (all instances) are test scenes too.
+        held_out: Instance classes per category never seen in training (the last ones of
+            each category): only test sequences and clutter scenes show them.
         clutter_scenes: Multi-object test scenes.
         clutter_frames: Frames per clutter scene.
         clutter_objects: Category instances per clutter scene.
@@ -47,6 +50,7 @@ class Preset:
     sequences: int = 12
     frames: int = 10
     test_sequences: int = 3
+    held_out: int = 1
     clutter_scenes: int = 3
     clutter_frames: int = 8
     clutter_objects: int = 4
@@ -59,10 +63,10 @@ class Preset:
 PRESETS: dict[str, Preset] = {
     "demo": Preset("demo"),
     "tiny": Preset("tiny", categories=("can", "mug"), per_category=2, sequences=2, frames=3,
-                   test_sequences=0,
+                   test_sequences=0, held_out=0,
                    clutter_scenes=1, clutter_frames=2, clutter_objects=2, clutter_distractors=1,
                    width=64, height=48),
-    "cans-books": Preset("cans-books", categories=("can", "book"), per_category=4, sequences=30,
+    "cans-books": Preset("cans-books", categories=("can", "book"), per_category=5, sequences=30,
                          frames=24, test_sequences=8, clutter_scenes=10, clutter_frames=10,
                          clutter_objects=5, clutter_distractors=2, width=640, height=480),
 }
@@ -99,13 +103,18 @@ def plan_dataset(preset: Preset, object_set: objects.ObjectSet, seed: int, world
     plans = []
     groups = list(object_set.by_category().values())
     order = [g[k] for k in range(max(map(len, groups))) for g in groups if k < len(g)]
+    # every category keeps at least one training object (user sets may have one per category)
+    held = {id(a) for g in groups for a in g[len(g) - min(preset.held_out, len(g) - 1):]
+            if min(preset.held_out, len(g) - 1) > 0}
+    train_order = [a for a in order if id(a) not in held]
+    test_order = [a for a in order if id(a) in held] or order
     for i in range(preset.sequences):
-        asset = order[i % len(order)]
+        asset = train_order[i % len(train_order)]
         plans.append(capture.plan_sequence(
             f"seq_{i:03d}_{asset.name}", asset, object_set, preset.frames, scene_rng(seed, i),
             cfg.table_z, azimuth))
     for i in range(preset.test_sequences):
-        asset = order[i % len(order)]
+        asset = test_order[i % len(test_order)]
         plans.append(capture.plan_sequence(
             f"test_{i:03d}_{asset.name}", asset, object_set, preset.frames,
             scene_rng(seed, 5_000 + i), cfg.table_z, azimuth, split="test"))
