@@ -225,6 +225,8 @@ FEATURISERS: dict[str, str | Factory] = {
     "raw": _make_raw,
     "resnet50-random": _make_resnet_random,
     "resnet50-imagenet": _make_resnet_imagenet,
+    "masked-descriptor": "cadon_viz.graph.learned_features:make_masked_descriptor",
+    "contrastive": "cadon_viz.graph.learned_features:make_contrastive",
 }
 """name -> factory, or ``"module:function"`` resolved on first use (keeps imports lazy)."""
 
