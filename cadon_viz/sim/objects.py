@@ -185,6 +185,7 @@ _CANS = [
     ("can_02", "COLA", (20, 60, 160), (230, 230, 235), (250, 210, 40), 0.033, 0.122),
     ("can_03", "VOLT", (28, 28, 30), (120, 220, 40), (245, 245, 245), 0.027, 0.160),
     ("can_04", "TUNA", (240, 200, 40), (30, 90, 170), (30, 30, 40), 0.043, 0.048),
+    ("can_05", "PEAS", (60, 140, 50), (250, 245, 200), (250, 250, 250), 0.038, 0.112),
 ]
 # name, title, author, cover, accent, ink, width (x), height (y), thickness (z)
 _BOOKS = [
@@ -196,6 +197,8 @@ _BOOKS = [
      0.17, 0.24, 0.050),
     ("book_04", "SHORT POEMS", "E. DICKINSON", (235, 225, 195), (60, 60, 70), (235, 225, 195),
      0.11, 0.17, 0.016),
+    ("book_05", "STAR MAPS", "C. SAGAN", (20, 20, 30), (240, 170, 40), (230, 230, 240),
+     0.19, 0.26, 0.030),
 ]
 # name, body, accent, inner, pattern, radius, height
 _MUGS = [
@@ -203,6 +206,7 @@ _MUGS = [
     ("mug_02", (190, 30, 40), (250, 250, 250), (245, 245, 240), "dots", 0.042, 0.090),
     ("mug_03", (240, 200, 40), (250, 250, 250), (250, 250, 250), "stripes", 0.036, 0.110),
     ("mug_04", (200, 200, 205), (20, 130, 130), (240, 240, 235), "dipped", 0.046, 0.082),
+    ("mug_05", (30, 110, 70), (245, 245, 240), (245, 245, 240), "band", 0.039, 0.100),
 ]
 PROCEDURAL_NAMES = {
     "can": [c[0] for c in _CANS],
@@ -219,20 +223,20 @@ def _asset(name, category, mesh, texture, half, cache, specular) -> ObjectAsset:
 
 def procedural_set(cache: Path, categories: tuple[str, ...] = ("can", "book", "mug"),
                    per_category: int = 4, distractors: bool = True) -> ObjectSet:
-    """The shipped procedural objects (up to 4 instance classes per category).
+    """The shipped procedural objects (up to 5 instance classes per category).
 
     Args:
         cache: Folder receiving the generated OBJ/MTL/PNG files.
         categories: Which of ``can``, ``book``, ``mug``.
-        per_category: Instance classes per category (1..4).
+        per_category: Instance classes per category (1..5).
         distractors: Include the pybullet_data distractors.
     """
     unknown = set(categories) - set(PROCEDURAL_NAMES)
     if unknown:
         raise ValueError(f"unknown procedural categories {sorted(unknown)}; "
                          f"choose from {sorted(PROCEDURAL_NAMES)}")
-    if not 1 <= per_category <= 4:
-        raise ValueError(f"per_category must be 1..4, got {per_category}")
+    if not 1 <= per_category <= len(_CANS):
+        raise ValueError(f"per_category must be 1..{len(_CANS)}, got {per_category}")
     objects = []
     if "can" in categories:
         template = shapes.can_template()
