@@ -14,6 +14,7 @@ import re
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -148,7 +149,7 @@ class Server:
                  annotator: str = "tester", kinds: str = "all"):
         self.port = port or free_port()
         self.url = f"http://127.0.0.1:{self.port}"
-        self.log = Path(out).parent / f"serve_{self.port}.log"
+        self.log = Path(tempfile.gettempdir()) / f"cadon_label_serve_{self.port}.log"
         cmd = [*cadon_label(), "serve", str(dataset), "--schema", str(schema), "--out",
                str(out), "--port", str(self.port), "--annotator", annotator, "--kinds", kinds]
         self._log = open(self.log, "ab")

@@ -1,0 +1,1 @@
+{dataset: /tmp/demo, schema: /work/main/labelling/schemas/shipped.yaml}
