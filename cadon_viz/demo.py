@@ -68,9 +68,22 @@ def demo(
     print(f"models: {', '.join(p.stem for p in models) or 'none shipped'}")
     if not serve:
         return 0
-    from cadon_viz.viz.commands import serve as serve_app
+    from cadon_viz.viz.commands import AppSetupError
+
+    try:
+        app = start_app(data, checkpoints, host, port)
+    except AppSetupError as e:
+        print(f"ERROR {e}")
+        return 1
+    print(f"cadon-viz demo: open {app.url} in a browser (Ctrl+C stops)")
+    app.wait()
+    return 0
+
+
+def start_app(data: Path, checkpoints: Path, host: str = "127.0.0.1", port: int = 8080):
+    """The app over a prepared demo dataset with the shipped checkpoints (and their graph)."""
+    from cadon_viz.viz.commands import build_app
 
     graph = checkpoints / "graph_demo.npz"
-    return serve_app(
-        data, models=models, host=host, port=port, graph=graph if graph.is_file() else None
-    )
+    return build_app(data, shipped_checkpoints(checkpoints), host, port,
+                     graph=graph if graph.is_file() else None)

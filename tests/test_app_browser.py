@@ -15,12 +15,15 @@ import numpy as np
 import pytest
 from test_app_support import (
     CHROMIUM,
+    canvas_click,
     free_port,
-    hide_notifications,
     launch_chromium,
     make_dataset,
     make_graph,
-    world_to_canvas,
+    open_page,
+    show_match,
+    wait_camera,
+    wait_text,
 )
 
 from cadon_viz.viz.app import App, AppContext
@@ -31,7 +34,6 @@ pytestmark = [
     pytest.mark.browser,
     pytest.mark.skipif(not CHROMIUM.exists(), reason="needs Debian chromium at /usr/bin/chromium"),
 ]
-VIEWPORT = {"width": 1280, "height": 800}
 
 
 @pytest.fixture(scope="module")
@@ -53,51 +55,6 @@ def browser():
         b.close()
 
 
-def _open(app, browser):
-    """A new page and the server session of its client."""
-    before = set(app.sessions())
-    page = browser.new_page(viewport=VIEWPORT)
-    page.goto(app.url)
-    deadline = time.monotonic() + 30
-    while not (set(app.sessions()) - before):
-        if time.monotonic() > deadline:
-            raise TimeoutError("the page did not connect")
-        time.sleep(0.05)
-    session = app.sessions()[max(set(app.sessions()) - before)]
-    page.wait_for_selector("canvas", timeout=30_000)
-    hide_notifications(page)
-    return page, session
-
-
-def _wait_text(page, text: str, timeout: float = 15_000) -> None:
-    page.wait_for_function("t => document.body.innerText.includes(t)", arg=text, timeout=timeout)
-
-
-def _wait_camera(session, position, timeout: float = 15.0) -> None:
-    """Waits until the browser reports the camera at ``position`` (it reports after moving)."""
-    deadline = time.monotonic() + timeout
-    cam = session.client.camera
-    while time.monotonic() < deadline:
-        if cam.image_width > 0 and np.allclose(cam.position, position, atol=1e-3):
-            time.sleep(0.3)  # one more frame so the canvas shows that pose
-            return
-        time.sleep(0.05)
-    raise TimeoutError(f"camera did not reach {position}, is at {cam.position}")
-
-
-def _show_match(page, session):
-    session.show("Match")
-    _wait_camera(session, session.client.camera.position)
-    _wait_text(page, "Click a pixel of the source image.")
-
-
-def _canvas_click(page, session, u: int, v: int) -> None:
-    box = page.locator("canvas").first.bounding_box()
-    x, y = world_to_canvas(session.client.camera, uv_to_world(session.match.source_plane, u, v),
-                           box)
-    page.mouse.click(x, y)
-
-
 def _not_blank(png: bytes) -> bool:
     import cv2
 
@@ -108,10 +65,10 @@ def _not_blank(png: bytes) -> bool:
 
 
 def test_page_loads_and_scene_renders(app, browser):
-    page, session = _open(app, browser)
+    page, session = open_page(app, browser)
     try:
-        _wait_text(page, "seq_00: 6 frames")
-        _wait_camera(session, session.client.camera.position)
+        wait_text(page, "seq_00: 6 frames")
+        wait_camera(session, session.client.camera.position)
         time.sleep(1.0)
         assert _not_blank(page.screenshot())
     finally:
@@ -119,23 +76,23 @@ def test_page_loads_and_scene_renders(app, browser):
 
 
 def test_canvas_click_puts_marker_on_known_answer(app, browser):
-    page, session = _open(app, browser)
+    page, session = open_page(app, browser)
     try:
-        _show_match(page, session)
+        show_match(page, session)
         match = session.match
         computed = app.ctx.descriptors.computed
         src = app.ctx.frames.get(match.source)
         rows, cols = np.nonzero(src.mask)
         u, v = int(cols[len(cols) // 3]), int(rows[len(rows) // 3])  # a pixel on the sphere
-        _canvas_click(page, session, u, v)
-        _wait_text(page, "Click 1:")
+        canvas_click(page, session, u, v)
+        wait_text(page, "Click 1:")
         assert match.last_pixel is not None
         assert abs(match.last_pixel[0] - u) <= 1 and abs(match.last_pixel[1] - v) <= 1
         pu, pv = match.last_pixel
         by_model = {r.model: r for r in match.last_results}
         # Position model: the match of (u, v) is (u, v) in any same-size image.
         assert by_model["position"].uv == (pu, pv)
-        _wait_text(page, f"position: match ({pu}, {pv})")
+        wait_text(page, f"position: match ({pu}, {pv})")
         _, plane = match._cells[(0, "position")]
         marker = match._markers[(0, "position")]
         assert np.allclose(marker.position, uv_to_world(plane, pu, pv, 0.01), atol=1e-6)
@@ -144,7 +101,7 @@ def test_canvas_click_puts_marker_on_known_answer(app, browser):
         d = np.linalg.norm(tgt.rgb / 255.0 - src.rgb[pv, pu] / 255.0, axis=-1)
         row, col = np.unravel_index(np.argmin(d), d.shape)
         assert by_model["colour"].uv == (col, row)
-        _wait_text(page, f"colour: match ({col}, {row})")
+        wait_text(page, f"colour: match ({col}, {row})")
         assert by_model["position"].point_world is not None
         assert app.ctx.descriptors.computed == computed  # the click never ran a model
     finally:
@@ -152,35 +109,35 @@ def test_canvas_click_puts_marker_on_known_answer(app, browser):
 
 
 def test_switching_scenes(app, browser):
-    page, session = _open(app, browser)
+    page, session = open_page(app, browser)
     try:
-        _wait_text(page, "seq_00: 6 frames")
+        wait_text(page, "seq_00: 6 frames")
         page.locator("input[value='seq_00']").first.click()
         page.get_by_role("option", name="seq_02").click()
-        _wait_text(page, "seq_02: 6 frames")
+        wait_text(page, "seq_02: 6 frames")
         assert session.scenes.scene_name == "seq_02"
         session.scenes.select_frame(3)
-        _wait_text(page, "seq_02 / 000003")
+        wait_text(page, "seq_02 / 000003")
     finally:
         page.close()
 
 
 def test_two_clients_do_not_disturb_each_other(app, browser):
-    page_a, a = _open(app, browser)
-    page_b, b = _open(app, browser)
+    page_a, a = open_page(app, browser)
+    page_b, b = open_page(app, browser)
     try:
         assert a is not b
         b.scenes.select_scene("seq_01")
-        _wait_text(page_b, "seq_01: 6 frames")
+        wait_text(page_b, "seq_01: 6 frames")
         assert a.scenes.scene_name == "seq_00"
         assert "seq_01: 6 frames" not in page_a.inner_text("body")
-        _show_match(page_a, a)
-        _show_match(page_b, b)
+        show_match(page_a, a)
+        show_match(page_b, b)
         b.match.set_source(("seq_01", 2))
         a.match.click((30, 40))
         b.match.click((90, 20))
-        _wait_text(page_a, "source pixel (30, 40)")
-        _wait_text(page_b, "source pixel (90, 20)")
+        wait_text(page_a, "source pixel (30, 40)")
+        wait_text(page_b, "source pixel (90, 20)")
         assert "(90, 20)" not in page_a.inner_text("body")
         assert "(30, 40)" not in page_b.inner_text("body")
         assert a.match.source == ("seq_00", 0) and b.match.source == ("seq_01", 2)

@@ -5,12 +5,14 @@ mapping from a world point to a click position on the viser canvas."""
 from __future__ import annotations
 
 import socket
+import time
 from pathlib import Path
 
 import numpy as np
 
 from cadon_viz.data import layout
 from cadon_viz.data.scene import Dataset, ObjectInfo, SceneMeta
+from cadon_viz.viz.pure import uv_to_world
 
 from synthetic import write_sphere_scene
 
@@ -21,6 +23,7 @@ CHROMIUM_ARGS = [
     "--enable-unsafe-swiftshader", "--use-angle=swiftshader",
 ]
 CATEGORIES = ("ball", "orb")
+VIEWPORT = {"width": 1280, "height": 800}
 
 
 def make_dataset(
@@ -98,3 +101,51 @@ def _quat_to_matrix(q: np.ndarray) -> np.ndarray:
         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
         [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
     ])
+
+
+# --------------------------------------------------------------------------- browser steps
+
+
+def open_page(app, browser, viewport=None):
+    """A new page and the server session of its client."""
+    before = set(app.sessions())
+    page = browser.new_page(viewport=viewport or VIEWPORT)
+    page.goto(app.url)
+    deadline = time.monotonic() + 30
+    while not (set(app.sessions()) - before):
+        if time.monotonic() > deadline:
+            raise TimeoutError("the page did not connect")
+        time.sleep(0.05)
+    session = app.sessions()[max(set(app.sessions()) - before)]
+    page.wait_for_selector("canvas", timeout=30_000)
+    hide_notifications(page)
+    return page, session
+
+
+def wait_text(page, text: str, timeout: float = 15_000) -> None:
+    page.wait_for_function("t => document.body.innerText.includes(t)", arg=text, timeout=timeout)
+
+
+def wait_camera(session, position, timeout: float = 15.0) -> None:
+    """Waits until the browser reports the camera at ``position`` (it reports after moving)."""
+    deadline = time.monotonic() + timeout
+    cam = session.client.camera
+    while time.monotonic() < deadline:
+        if cam.image_width > 0 and np.allclose(cam.position, position, atol=1e-3):
+            time.sleep(0.3)  # one more frame so the canvas shows that pose
+            return
+        time.sleep(0.05)
+    raise TimeoutError(f"camera did not reach {position}, is at {cam.position}")
+
+
+def show_match(page, session):
+    session.show("Match")
+    wait_camera(session, session.client.camera.position)
+    wait_text(page, "Click a pixel of the source image.")
+
+
+def canvas_click(page, session, u: int, v: int) -> None:
+    box = page.locator("canvas").first.bounding_box()
+    x, y = world_to_canvas(session.client.camera, uv_to_world(session.match.source_plane, u, v),
+                           box)
+    page.mouse.click(x, y)

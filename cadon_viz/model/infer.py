@@ -85,6 +85,8 @@ class DescriptorModel:
         Returns:
             ``(B, D, H, W)`` descriptors on ``device`` (fp16 on GPU, fp32 on CPU).
         """
+        if isinstance(images, np.ndarray) and not images.flags.writeable:
+            images = np.array(images)  # dataset frames are read-only; torch wants to own them
         x = torch.as_tensor(images)
         if x.dtype == torch.uint8:
             x = x[None] if x.ndim == 3 else x

@@ -84,7 +84,10 @@ def fuse(frames: Iterable[Frame], config: TSDFConfig = TSDFConfig()) -> Mesh:
         fused += 1
     if fused == 0:
         raise ValueError("no frames to fuse")
-    mesh = grid.extract_triangle_mesh().to_legacy()
+    # open3d keeps only voxels seen by >= 3 frames by default, which empties scenes of few
+    # (or little-overlapping) frames; ask for fewer views there
+    threshold = min(3.0, max(1.0, fused / 4))
+    mesh = grid.extract_triangle_mesh(weight_threshold=threshold).to_legacy()
     colors = np.asarray(mesh.vertex_colors)
     vertices = np.asarray(mesh.vertices)
     if colors.shape[0] != vertices.shape[0]:

@@ -28,6 +28,20 @@ PANDA_REST = (0.0, -0.5, 0.0, -2.3, 0.0, 1.9, 0.8, 0.02, 0.02)
 _ANNOUNCED: set[str] = set()
 
 
+def _load_triton_first() -> None:
+    """Imports triton (torch's GPU compiler, pulled in by torchvision) if it is installed.
+
+    Mesa's llvmpipe behind the EGL plugin and triton each bring their own LLVM; loading
+    triton *after* llvmpipe segfaults the process (seen with torch 2.14 + Mesa 22), the
+    other order works. A process that renders and then trains (``cadon-viz demo``, tests)
+    would otherwise crash the first time torchvision is imported.
+    """
+    try:
+        import triton  # noqa: F401
+    except ImportError:
+        pass
+
+
 @dataclass(frozen=True)
 class WorldConfig:
     """Fixed layout of the capture rig.
@@ -95,6 +109,7 @@ class World:
             self.renderer, self._plugin = "tiny", -1
             egl = pkgutil.get_loader("eglRenderer") if renderer != "tiny" else None
             if egl is not None:
+                _load_triton_first()
                 self._plugin = p.loadPlugin(egl.get_filename(), "_eglRendererPlugin",
                                             physicsClientId=self.client)
                 if self._plugin >= 0:

@@ -37,6 +37,37 @@ def serve(
             (multi-threaded small ops stall when cores are shared); describing newly
             selected images on the CPU is then slower.
     """
+    try:
+        app = build_app(dataset, list(models), host, port, rerun, graph, standins, device,
+                        threads)
+    except AppSetupError as e:
+        print(f"ERROR {e}")
+        return 1
+    print(f"cadon-viz serving {app.ctx.dataset.root} at {app.url} (Ctrl+C stops)")
+    app.wait()
+    return 0
+
+
+class AppSetupError(Exception):
+    """The app cannot start: a bad dataset or a model that does not load."""
+
+
+def build_app(
+    dataset: Path,
+    models: list[Path],
+    host: str = "127.0.0.1",
+    port: int = 8080,
+    rerun: Path | None = None,
+    graph: Path | None = None,
+    standins: bool = False,
+    device: str | None = None,
+    threads: int = 1,
+):
+    """Starts the app (serving in the background) and returns it; see :func:`serve`.
+
+    Raises:
+        AppSetupError: naming the dataset or model at fault.
+    """
     import torch
 
     from cadon_viz.data import Dataset, DatasetError
@@ -48,13 +79,11 @@ def serve(
     try:
         ds = Dataset.open(dataset)
     except DatasetError as e:
-        print(f"ERROR {e}")
-        return 1
+        raise AppSetupError(str(e)) from None
     try:
         loaded = load_models(list(models), device=device)
     except (OSError, ValueError, KeyError) as e:
-        print(f"ERROR could not load a model: {e}")
-        return 1
+        raise AppSetupError(f"could not load a model: {e}") from None
     if standins or not loaded:
         if not loaded:
             print("no --models given: showing the analytic stand-in models")
@@ -73,7 +102,4 @@ def serve(
         from cadon_viz.viz.rerun_export import RerunLog
 
         log = RerunLog(rerun)
-    app = App(AppContext.create(ds, loaded, graph_obj, log), host=host, port=port)
-    print(f"cadon-viz serving {ds.root} at {app.url} (Ctrl+C stops)")
-    app.wait()
-    return 0
+    return App(AppContext.create(ds, loaded, graph_obj, log), host=host, port=port)
