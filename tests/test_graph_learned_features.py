@@ -138,13 +138,17 @@ def test_augment_keeps_background_black_and_nt_xent_prefers_pairs():
     out = augment(crops, torch.Generator().manual_seed(1))
     assert out.shape == crops.shape and out.min() >= 0 and out.max() <= 1
     assert torch.all(out[:, :, :2, :2] == 0)
+    grey = augment(crops, torch.Generator().manual_seed(1), grey_prob=1.0)
+    assert torch.allclose(grey[:, 0], grey[:, 1]) and torch.allclose(grey[:, 1], grey[:, 2])
     z = torch.randn(8, 16, generator=torch.Generator().manual_seed(2))
     assert nt_xent(z, z + 0.01, 0.1) < nt_xent(z, z.roll(1, 0), 0.1)
 
 
 # --------------------------------------------------------------------------- contrastive CNN
 
-FAST = replace(ContrastiveConfig(), steps=60)
+# The spheres differ only in colour, so these views are never turned grey (the default greys
+# half of them, which helps real objects whose categories differ in shape).
+FAST = replace(ContrastiveConfig(), steps=60, grey_prob=0.0)
 
 
 @pytest.fixture(scope="module")
@@ -157,6 +161,7 @@ def fitted(spheres) -> ContrastiveFeaturiser:
 def test_contrastive_is_registered_and_needs_fit(spheres):
     feat = make_featuriser("contrastive", FeaturiserConfig(seed=3))
     assert isinstance(feat, ContrastiveFeaturiser) and feat.config.seed == 3
+    assert feat.config.grey_prob == 0.5 and feat.config.threads == 1
     frames = sequences_of(spheres)[0][:2]
     with pytest.raises(FeaturiserError, match="before fit"):
         featurise(feat, frames)
