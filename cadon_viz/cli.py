@@ -31,6 +31,7 @@ COMMANDS: dict[str, Any] = {
     },
     "train": "cadon_viz.train.commands:train",
     "report": "cadon_viz.eval.commands:report",
+    "ship": "cadon_viz.eval.commands:ship",
 }
 
 LABEL_COMMANDS: dict[str, Any] = {

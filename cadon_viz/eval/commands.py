@@ -234,3 +234,53 @@ def report(
         return 1
     print(f"wrote {path}")
     return 0
+
+
+def ship(
+    run: tyro.conf.Positional[Path],
+    out: Path,
+    metrics: Path | None = None,
+    notes: str | None = None,
+) -> int:
+    """Writes a run as a small fp16 checkpoint with a model card (for checkpoints/).
+
+    Args:
+        run: Trained run folder (or checkpoint).
+        out: Output stem, e.g. checkpoints/don_demo (writes .safetensors and .json).
+        metrics: metrics.json of `cadon-viz eval correspondence` that evaluated this run; its
+            figures for this model and the command beside it go into the card.
+        notes: Free text for the card.
+    """
+    import json
+
+    from cadon_viz.data import Dataset, DatasetError
+    from cadon_viz.model.checkpoint import CheckpointError, read_meta, resolve_model_path
+    from cadon_viz.model.ship import ship as ship_run
+
+    try:
+        meta = read_meta(resolve_model_path(run))
+    except CheckpointError as e:
+        print(f"ERROR {e}")
+        return 1
+    name = _model_name(run, meta)
+    figures, command = {}, None
+    if metrics is not None:
+        data = json.loads(metrics.read_text())
+        figures = {kind: per[name] for kind, per in data.items() if name in per}
+        if not figures:
+            print(f"ERROR {metrics}: no figures for model {name!r} (has "
+                  f"{sorted({k for per in data.values() for k in per})})")
+            return 1
+        recorded = metrics.parent / "command.txt"
+        command = recorded.read_text().strip() if recorded.is_file() else None
+    resolution = None
+    try:
+        _, width, height = Dataset.open(meta["data"]).scenes[0].camera
+        train = meta.get("train", {})
+        resolution = (train.get("width") or width, train.get("height") or height)
+    except (DatasetError, KeyError, OSError):
+        pass
+    path = ship_run(run, out, figures, command, notes, resolution)
+    size = sum(p.stat().st_size for p in path.parent.glob(path.stem + ".*"))
+    print(f"wrote {path} ({size / 1e6:.1f} MB with weights)")
+    return 0
