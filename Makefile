@@ -14,8 +14,8 @@ demo: setup
 	$(VENV)/bin/cadon-viz demo
 
 test: setup-test
-	$(VENV)/bin/ruff check cadon_viz tests bench
+	$(VENV)/bin/ruff check cadon_viz tests bench scripts
 	$(VENV)/bin/python -m pytest -q -p no:cacheprovider tests
 
 lint: setup-test
-	$(VENV)/bin/ruff check cadon_viz tests bench
+	$(VENV)/bin/ruff check cadon_viz tests bench scripts

@@ -1,0 +1,88 @@
+"""Screenshots of the demo app for docs/quickstart.md, taken in headless chromium.
+
+Usage: ``.venv/bin/python scripts/screenshots.py [--data data/demo] [--out docs/images]``.
+Starts the embedded default (demo dataset + checkpoints/), opens each panel, makes a real click
+on the Match panel's source image, and writes quickstart_{scenes,match,tsne,graph}.png. Also
+prints how long the app took from start to a page that answers a click.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "tests"))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", type=Path, default=REPO / "data" / "demo")
+    parser.add_argument("--checkpoints", type=Path, default=REPO / "checkpoints")
+    parser.add_argument("--out", type=Path, default=REPO / "docs" / "images")
+    args = parser.parse_args()
+
+    from playwright.sync_api import sync_playwright
+    from test_app_support import (
+        canvas_click,
+        free_port,
+        launch_chromium,
+        open_page,
+        show_match,
+        wait_camera,
+        wait_text,
+    )
+
+    from cadon_viz.demo import prepare_demo, start_app
+
+    t0 = time.perf_counter()
+    if prepare_demo(args.data, progress=False):
+        raise SystemExit("the demo dataset has problems")
+    app = start_app(args.data, args.checkpoints, port=free_port())
+    args.out.mkdir(parents=True, exist_ok=True)
+    try:
+        with sync_playwright() as p:
+            browser = launch_chromium(p)
+            page, session = open_page(app, browser, {"width": 1400, "height": 850})
+            wait_camera(session, session.client.camera.position)
+            time.sleep(2.0)
+            page.screenshot(path=str(args.out / "quickstart_scenes.png"))
+
+            match = session.match
+            clutter = [k for k in app.ctx.frame_keys() if k[0].startswith("clutter")]
+            sources = [k for k in app.ctx.frame_keys() if k[0].startswith("test")]
+            if sources:
+                match.set_source(sources[0])
+            if clutter:
+                match.set_targets(clutter[:2])
+            show_match(page, session)
+            keys = [match.source, *match.targets]
+            while any(app.ctx.descriptors.peek(k, m.name) is None
+                      for k in keys for m in app.ctx.models):
+                time.sleep(0.1)
+            mask = app.ctx.frames.get(match.source).mask
+            rows, cols = mask.nonzero()
+            canvas_click(page, session, int(cols.mean()), int(rows.mean()))
+            wait_text(page, "Click 1:", timeout=60_000)
+            print(f"from start to a page that answers a click: {time.perf_counter() - t0:.1f} s")
+            time.sleep(1.5)
+            page.screenshot(path=str(args.out / "quickstart_match.png"))
+
+            session.show("TSNE")
+            session.tsne.compute(wait=True)
+            time.sleep(2.0)
+            page.screenshot(path=str(args.out / "quickstart_tsne.png"))
+
+            session.show("Graph")
+            time.sleep(2.0)
+            page.screenshot(path=str(args.out / "quickstart_graph.png"))
+            browser.close()
+    finally:
+        app.stop()
+    print(f"wrote {args.out}/quickstart_*.png")
+
+
+if __name__ == "__main__":
+    main()
