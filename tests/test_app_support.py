@@ -111,22 +111,23 @@ def open_page(app, browser, viewport=None):
     before = set(app.sessions())
     page = browser.new_page(viewport=viewport or VIEWPORT)
     page.goto(app.url)
-    deadline = time.monotonic() + 30
+    # generous: a loaded 2-core machine (CI beside other work) can take long to start WebGL
+    deadline = time.monotonic() + 120
     while not (set(app.sessions()) - before):
         if time.monotonic() > deadline:
             raise TimeoutError("the page did not connect")
         time.sleep(0.05)
     session = app.sessions()[max(set(app.sessions()) - before)]
-    page.wait_for_selector("canvas", timeout=30_000)
+    page.wait_for_selector("canvas", timeout=120_000)
     hide_notifications(page)
     return page, session
 
 
-def wait_text(page, text: str, timeout: float = 15_000) -> None:
+def wait_text(page, text: str, timeout: float = 60_000) -> None:
     page.wait_for_function("t => document.body.innerText.includes(t)", arg=text, timeout=timeout)
 
 
-def wait_camera(session, position, timeout: float = 15.0) -> None:
+def wait_camera(session, position, timeout: float = 60.0) -> None:
     """Waits until the browser reports the camera at ``position`` (it reports after moving)."""
     deadline = time.monotonic() + timeout
     cam = session.client.camera

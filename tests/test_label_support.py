@@ -28,7 +28,7 @@ _SAVED = re.compile(r"Saved #(\d+)")
 class LabelDriver:
     """One browser tab on the labelling tool."""
 
-    def __init__(self, browser, url: str, timeout: float = 30.0):
+    def __init__(self, browser, url: str, timeout: float = 120.0):
         self.page = browser.new_page(viewport=VIEWPORT)
         self.page.goto(url)
         self.page.wait_for_selector("canvas", timeout=timeout * 1000)
@@ -41,7 +41,7 @@ class LabelDriver:
     def text(self) -> str:
         return self.page.inner_text("body")
 
-    def wait_text(self, text: str, timeout: float = 15.0) -> None:
+    def wait_text(self, text: str, timeout: float = 60.0) -> None:
         self.page.wait_for_function("t => document.body.innerText.includes(t)", arg=text,
                                     timeout=timeout * 1000)
 
@@ -63,7 +63,7 @@ class LabelDriver:
         self.page.get_by_role("option", name=option, exact=True).click()
         self.page.wait_for_function(
             "([l, o]) => [...document.querySelectorAll('input')].some(e => e.value === o)",
-            arg=[label, option], timeout=10_000)
+            arg=[label, option], timeout=60_000)
 
     def edit(self, button: str) -> int:
         """Clicks an edit button (Delete, Undo...) and waits for the next "Saved"."""
@@ -71,7 +71,7 @@ class LabelDriver:
         self.button(button)
         return self.wait_saved(before)
 
-    def wait_saved(self, before: int, timeout: float = 15.0) -> int:
+    def wait_saved(self, before: int, timeout: float = 60.0) -> int:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             now = self.saved_serial()
@@ -155,7 +155,7 @@ class Server:
         self._log = open(self.log, "ab")
         self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT,
                                      env={**os.environ, "PYTHONUNBUFFERED": "1"})
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 180  # imports torch and viser; slow on a busy machine
         while b"cadon-label serving" not in self.log.read_bytes():
             if self.proc.poll() is not None or time.monotonic() > deadline:
                 raise RuntimeError(f"server did not start: {self.log.read_text()}")
