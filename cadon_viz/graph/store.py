@@ -7,14 +7,14 @@ agrees, and otherwise raises :class:`GraphFileError` naming the file.
 
 from __future__ import annotations
 
+import io
 import json
-import os
-import tempfile
 import zipfile
 from pathlib import Path
 
 import numpy as np
 
+from cadon_viz.data.layout import atomic_write_bytes
 from cadon_viz.graph.similarity import GraphConfig, SimilarityGraph
 
 FORMAT_VERSION = 1
@@ -70,16 +70,9 @@ def save_graph(graph: SimilarityGraph, path: Path | str) -> None:
         classes_method=np.array(graph.classes_method),
         feature_scale=np.array(float(graph.feature_scale)),
     )
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **payload)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    buffer = io.BytesIO()
+    np.savez(buffer, **payload)
+    atomic_write_bytes(path, buffer.getvalue())
 
 
 def _check_shape(path: Path, key: str, array: np.ndarray, shape: tuple) -> None:

@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from cadon_viz.model.augment import augment_images, augment_pairs
-from cadon_viz.model.correspondences import PixelPairs, sample_correspondences
+from cadon_viz.model.augment import augment_images
+from cadon_viz.model.correspondences import PixelPairs
 from cadon_viz.model.loss import PairTerm
 from cadon_viz.train.variants import (
     Batch,
@@ -133,19 +133,10 @@ class HardSampler(DonSampler):
                     continue
                 skipped += 1
             keys_b.append((s, j))
-        a = self.store.batch([(s, i) for s, i, _ in chosen], self.device)
-        b = self.store.batch(keys_b, self.device)
-        corr = sample_correspondences(
-            a.depth, a.mask, a.K, a.T_world_camera, b.depth, b.mask, b.K, b.T_world_camera,
-            self.config.sampling, random.device,
+        # correspondences of cross pairs are dropped below (their poses do not relate)
+        images_a, masks_a, images_b, masks_b, corr = self.load_pairs(
+            [(s, i) for s, i, _ in chosen], keys_b, random
         )
-        images_a, images_b = a.rgb.float() / 255.0, b.rgb.float() / 255.0
-        masks_a, masks_b = a.mask, b.mask
-        if self.config.augment:
-            images_a, masks_a, images_b, masks_b, corr = augment_pairs(
-                images_a, masks_a, images_b, masks_b, corr, self.config.augmentation,
-                random.device,
-            )
         same = torch.as_tensor(~cross, device=self.device)
         p = len(chosen)
         terms = tuple(_filter_terms(don_terms(corr), same))
@@ -191,20 +182,12 @@ class SoftSampler(DonSampler):
         negatives = [self.negative(s, random.host) for s, _, _ in chosen]
         keys_n = [(n, int(random.host.integers(self.frames_per_scene[n]))) for n, _ in negatives]
         weights = np.array([c for _, c in negatives], dtype=np.float32)
-        a = self.store.batch([(s, i) for s, i, _ in chosen], self.device)
-        b = self.store.batch([(s, j) for s, _, j in chosen], self.device)
-        q = self.store.batch(keys_n, self.device)
-        corr = sample_correspondences(
-            a.depth, a.mask, a.K, a.T_world_camera, b.depth, b.mask, b.K, b.T_world_camera,
-            self.config.sampling, random.device,
+        images_a, masks_a, images_b, masks_b, corr = self.load_pairs(
+            [(s, i) for s, i, _ in chosen], [(s, j) for s, _, j in chosen], random
         )
-        images_a, images_b, images_n = (x.rgb.float() / 255.0 for x in (a, b, q))
-        masks_a, masks_b, masks_n = a.mask, b.mask, q.mask
+        q = self.store.batch(keys_n, self.device)
+        images_n, masks_n = q.rgb.float() / 255.0, q.mask
         if self.config.augment:
-            images_a, masks_a, images_b, masks_b, corr = augment_pairs(
-                images_a, masks_a, images_b, masks_b, corr, self.config.augmentation,
-                random.device,
-            )
             images_n, masks_n, _ = augment_images(images_n, masks_n, self.config.augmentation,
                                                   random.device)
         p = len(chosen)

@@ -182,10 +182,16 @@ class DonSampler:
     def draw_pairs(self, random: StepRandom) -> list[tuple[int, int, int]]:
         return [self.pairs.sample(random.host) for _ in range(self.config.batch_size)]
 
-    def sample(self, step: int, random: StepRandom) -> Batch:
-        chosen = self.draw_pairs(random)
-        a = self.store.batch([(s, i) for s, i, _ in chosen], self.device)
-        b = self.store.batch([(s, j) for s, _, j in chosen], self.device)
+    def load_pairs(
+        self, keys_a: list[tuple[int, int]], keys_b: list[tuple[int, int]], random: StepRandom
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, Correspondences]:
+        """Frames ``(scene, position)`` as image pairs with their correspondences, augmented.
+
+        Returns:
+            ``(images_a, masks_a, images_b, masks_b, corr)``; images float in [0, 1].
+        """
+        a = self.store.batch(keys_a, self.device)
+        b = self.store.batch(keys_b, self.device)
         corr = sample_correspondences(
             a.depth, a.mask, a.K, a.T_world_camera, b.depth, b.mask, b.K, b.T_world_camera,
             self.config.sampling, random.device,
@@ -197,6 +203,13 @@ class DonSampler:
                 images_a, masks_a, images_b, masks_b, corr, self.config.augmentation,
                 random.device,
             )
+        return images_a, masks_a, images_b, masks_b, corr
+
+    def sample(self, step: int, random: StepRandom) -> Batch:
+        chosen = self.draw_pairs(random)
+        images_a, masks_a, images_b, masks_b, corr = self.load_pairs(
+            [(s, i) for s, i, _ in chosen], [(s, j) for s, _, j in chosen], random
+        )
         info = {
             "frames": [
                 (self.scenes[s].name, self.scenes[s].frames[i].index,
