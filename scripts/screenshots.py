@@ -76,6 +76,10 @@ def main() -> None:
             page.screenshot(path=str(args.out / "quickstart_tsne.png"))
 
             session.show("Graph")
+            # W is all zero for the shipped demo graph (see docs/graph.md); edges by similarity
+            session.graph.edge_kind.value = "similarity"
+            session.graph.min_weight.value = 0.6
+            session.graph.draw()
             time.sleep(2.0)
             page.screenshot(path=str(args.out / "quickstart_graph.png"))
             browser.close()
