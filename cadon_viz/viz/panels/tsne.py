@@ -34,8 +34,12 @@ class Embedding:
 
 
 def sample_frames(ctx: AppContext, n_images: int) -> list[tuple[str, int]]:
-    """About ``n_images`` frames, evenly spaced within each scene, every scene alike."""
-    scenes = list(ctx.dataset)
+    """About ``n_images`` frames, evenly spaced within each scene, every scene alike.
+
+    Only single-object sequences (when there are any): a pixel is labelled by its scene's
+    object, which a multi-object frame does not have.
+    """
+    scenes = ctx.dataset.by_kind("single_object") or list(ctx.dataset)
     per_scene = max(1, -(-n_images // max(1, len(scenes))))
     out: list[tuple[str, int]] = []
     for s in scenes:
@@ -49,7 +53,7 @@ def embed(
     ctx: AppContext, model: str, n_images: int = 24, n_pixels: int = 100, seed: int = 0
 ) -> Embedding:
     """Samples on-object pixels of ``n_images`` frames and embeds their descriptors with TSNE."""
-    from sklearn.manifold import TSNE
+    from cadon_viz.eval.tsne import embed as tsne_embed
 
     rng = np.random.default_rng(seed)
     samples, cats, insts = [], [], []
@@ -68,9 +72,7 @@ def embed(
         insts += [inst] * len(pick)
     if not samples:
         return Embedding(model, np.zeros((0, 2)), (), ())
-    x = np.concatenate(samples).astype(np.float32)
-    perplexity = float(min(30.0, max(2.0, (len(x) - 1) / 3)))
-    pts = TSNE(2, perplexity=perplexity, init="pca", random_state=seed).fit_transform(x)
+    pts = tsne_embed(np.concatenate(samples).astype(np.float32), seed)
     return Embedding(model, normalise_points(pts, SIZE), tuple(cats), tuple(insts))
 
 
