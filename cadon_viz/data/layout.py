@@ -387,6 +387,3 @@ def pose_entry_text(index: int, T: np.ndarray) -> str:
     entry["depth_image_filename"] = f"{index:06d}_depth.png"
     return dump_yaml({int(index): entry})
 
-
-def write_pose_data(path: Path, poses: dict[int, np.ndarray]) -> None:
-    atomic_write_text(path, "".join(pose_entry_text(i, poses[i]) for i in sorted(poses)))
