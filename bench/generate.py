@@ -29,6 +29,8 @@ def main() -> None:
     parser.add_argument("--height", type=int, default=480)
     parser.add_argument("--frames", type=int, default=20)
     parser.add_argument("--renderer", default="auto", choices=["auto", "egl", "tiny"])
+    parser.add_argument("--workers", type=int, default=1,
+                        help="ground-truth/writer processes, as generate --workers")
     parser.add_argument("--out-dir", default=None,
                         help="where the pipeline writes (default: a temporary folder)")
     args = parser.parse_args()
@@ -38,12 +40,14 @@ def main() -> None:
     from cadon_viz.geometry import intrinsics_from_fov
     from cadon_viz.sim import capture, objects
     from cadon_viz.sim.presets import scene_rng
+    from cadon_viz.sim.truth import FrameWorkers
     from cadon_viz.sim.world import World
 
     K = intrinsics_from_fov(args.width, args.height, 60.0)
     camera = capture.CameraSpec(K, args.width, args.height)
+    # The worker process starts once per run, as in ``cadon-viz generate`` (like the World).
     with tempfile.TemporaryDirectory(dir=args.out_dir) as tmp, \
-            World(renderer=args.renderer) as world:
+            World(renderer=args.renderer) as world, FrameWorkers(args.workers) as workers:
         object_set = objects.procedural_set(Path(tmp) / "assets", ("can",), 1,
                                             distractors=False)
         plan = capture.plan_sequence("bench", object_set.objects[0], object_set, args.frames,
@@ -64,7 +68,8 @@ def main() -> None:
 
         def pipeline(i: int) -> float:
             start = time.perf_counter()
-            capture.capture_scene(world, plan, object_set, Path(tmp) / f"scene_{i}", camera)
+            capture.capture_scene(world, plan, object_set, Path(tmp) / f"scene_{i}", camera,
+                                  workers=workers)
             return time.perf_counter() - start
 
         # interleave and keep the best of three, so background load affects both alike
@@ -84,6 +89,7 @@ def main() -> None:
         "frames_per_s": round(n / t_pipe, 2),
         "render_frames_per_s": round(n / t_bare, 2),
         "width": args.width, "height": args.height, "frames": n, "renderer": renderer,
+        "workers": args.workers,
     }))
 
 

@@ -246,3 +246,12 @@ def test_user_mesh_set_from_ycb_folders(tmp_path):
         cats.write_text("categories:\n  can: [not_there]\n")
         generate_dataset(tmp_path / "bad", "tiny", meshes=meshes, categories=cats,
                          progress=False)
+
+
+def test_worker_process_and_render_loop_write_the_same_dataset(tiny, tmp_path):
+    inline = tmp_path / "inline"
+    generate_dataset(inline, "tiny", seed=0, width=128, height=96, progress=False, workers=0)
+    assert _digest(inline) == _digest(tiny)
+    for scene in tiny.iterdir():
+        name = "processed/ground_truth/keypoints.yaml"
+        assert (inline / scene.name / name).read_bytes() == (scene / name).read_bytes()

@@ -181,11 +181,17 @@ def read_depth(path: Path) -> np.ndarray:
     return image.astype(np.float32) / DEPTH_SCALE
 
 
-def write_depth(path: Path, depth_m: np.ndarray) -> None:
-    """Writes metres as uint16 millimetres; non-finite, negative or too far becomes 0."""
+def depth_to_mm(depth_m: np.ndarray) -> np.ndarray:
+    """Metres as the uint16 millimetres a depth PNG holds; non-finite, negative or too
+    far becomes 0."""
     mm = np.where(np.isfinite(depth_m) & (depth_m > 0), depth_m * DEPTH_SCALE, 0.0)
-    mm = np.where(mm < 65535.5, np.round(mm), 0.0)
-    write_png(path, mm.astype(np.uint16))
+    return np.where(mm < 65535.5, np.round(mm), 0.0).astype(np.uint16)
+
+
+def write_depth(path: Path, depth: np.ndarray) -> None:
+    """Writes depth in metres (float), or already in uint16 millimetres, as a depth PNG."""
+    depth = np.asarray(depth)
+    write_png(path, depth if depth.dtype == np.uint16 else depth_to_mm(depth))
 
 
 def read_mask(path: Path) -> np.ndarray:
@@ -221,9 +227,11 @@ def write_instance_mask(path: Path, ids: np.ndarray) -> None:
 def write_canonical(path: Path, coords: np.ndarray) -> None:
     """Writes ``(H, W, 3)`` canonical coordinates in [-1, 1] (NaN = no object) losslessly
     enough (about 3e-5) as a 16-bit PNG; value 0 marks pixels off every object."""
-    finite = np.isfinite(coords).all(axis=-1)
-    scaled = (np.clip(np.nan_to_num(coords), -1.0, 1.0) + 1.0) / 2.0 * 65534.0 + 1.0
-    encoded = np.where(finite[..., None], np.round(scaled), 0).astype(np.uint16)
+    c = np.asarray(coords)
+    finite = np.isfinite(c[..., 0]) & np.isfinite(c[..., 1]) & np.isfinite(c[..., 2])
+    encoded = np.zeros(c.shape, dtype=np.uint16)
+    values = c[finite]  # objects cover a fraction of the image: encode only those
+    encoded[finite] = np.round((np.clip(values, -1.0, 1.0) + 1.0) / 2.0 * 65534.0 + 1.0)
     ok, buf = cv2.imencode(".png", encoded)  # channel order kept as x, y, z on purpose
     if not ok:
         raise DatasetError(path, "could not encode canonical coordinates")

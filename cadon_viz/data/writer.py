@@ -73,16 +73,11 @@ class SceneWriter:
         for name, image in (("rgb", rgb), ("depth", depth), ("mask", mask)):
             if image.shape[:2] != expected:
                 raise ValueError(f"{name} is {image.shape[:2]}, expected {expected}")
-        if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
-            raise ValueError("rgb must be uint8 (H, W, 3)")
-        d = self.scene_dir
-        layout.write_png(layout.rgb_path(d, index), rgb)
-        layout.write_depth(layout.depth_path(d, index), depth)
-        layout.write_mask(layout.mask_path(d, index), mask)
-        if instance_mask is not None:
-            layout.write_instance_mask(layout.instance_mask_path(d, index), instance_mask)
-        if canonical is not None:
-            layout.write_canonical(layout.canonical_path(d, index), canonical)
+        write_frame_files(self.scene_dir, index, rgb, depth, mask, instance_mask, canonical)
+        self.commit(index, T_world_camera)
+
+    def commit(self, index: int, T_world_camera: np.ndarray) -> None:
+        """Lists frame ``index`` (whose files are written) in ``pose_data.yaml``."""
         T = np.asarray(T_world_camera, dtype=np.float64)
         self._entries[int(index)] = layout.pose_entry_text(int(index), T)
         # read back through the same text, so in-memory poses equal what a reader gets
@@ -90,7 +85,29 @@ class SceneWriter:
             next(iter(yaml.safe_load(self._entries[int(index)]).values()))
         )
         text = "".join(self._entries[i] for i in sorted(self._entries))
-        layout.atomic_write_text(layout.pose_data_path(d), text)
+        layout.atomic_write_text(layout.pose_data_path(self.scene_dir), text)
 
     def scene(self) -> Scene:
         return Scene(self.scene_dir)
+
+
+def write_frame_files(
+    scene_dir: Path,
+    index: int,
+    rgb: np.ndarray,
+    depth: np.ndarray,
+    mask: np.ndarray,
+    instance_mask: np.ndarray | None = None,
+    canonical: np.ndarray | None = None,
+) -> None:
+    """Writes one frame's image files (each atomically), without committing the frame."""
+    if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
+        raise ValueError("rgb must be uint8 (H, W, 3)")
+    d = Path(scene_dir)
+    layout.write_png(layout.rgb_path(d, index), rgb)
+    layout.write_depth(layout.depth_path(d, index), depth)
+    layout.write_mask(layout.mask_path(d, index), mask)
+    if instance_mask is not None:
+        layout.write_instance_mask(layout.instance_mask_path(d, index), instance_mask)
+    if canonical is not None:
+        layout.write_canonical(layout.canonical_path(d, index), canonical)

@@ -26,7 +26,8 @@ Depth used for visibility is the millimetre depth as written to disk.
 
 from __future__ import annotations
 
-from concurrent.futures import Future, ThreadPoolExecutor
+from collections import deque
+from concurrent.futures import Future
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,9 +37,11 @@ import numpy as np
 from cadon_viz.data import ObjectInfo, SceneMeta, SceneWriter, layout
 from cadon_viz.sim import maths
 from cadon_viz.sim.objects import ObjectAsset, ObjectSet
+from cadon_viz.sim.truth import FrameTruth, FrameWorkers, RenderedFrame
 from cadon_viz.sim.world import World
 
 KEYPOINT_FORMAT = "cadon_viz.sim.keypoints/1"
+IN_FLIGHT = 2  # frames handed to the workers and not yet committed
 
 
 @dataclass(frozen=True, eq=False)
@@ -205,42 +208,9 @@ def scene_complete(scene_dir: Path) -> bool:
     return have == wanted == kp_frames
 
 
-class _FrameTruth:
-    """Per-frame ground truth of one scene: instance ids, canonical coords, keypoints."""
-
-    def __init__(self, plan: ScenePlan, bodies: dict[int, int], objects: ObjectSet):
-        self.lut = np.zeros(max(bodies) + 2, dtype=np.int32)
-        for body, instance in bodies.items():
-            self.lut[body + 1] = instance
-        self.canon = {p.instance_id: (p.T_world_object, p.asset.half_size)
-                      for p in plan.placements if p.asset.category is not None}
-        self.keypoints = {
-            p.instance_id: (list(kps), np.array(list(kps.values()), dtype=np.float64))
-            for p in plan.placements if p.asset.category is not None
-            for kps in [objects.categories[p.asset.category].keypoints]
-        }
-
-    def instances(self, seg: np.ndarray) -> np.ndarray:
-        inside = (seg >= -1) & (seg < len(self.lut) - 1)
-        return np.where(inside, self.lut[np.clip(seg + 1, 0, len(self.lut) - 1)], 0)
-
-    def frame_keypoints(self, K, T_world_camera, depth_q, ids) -> dict[int, dict[str, list]]:
-        out = {}
-        for instance_id, (names, canon) in self.keypoints.items():
-            T_obj, half = self.canon[instance_id]
-            uv, z, vis = maths.project_keypoints(canon, T_obj, half, K, T_world_camera, depth_q,
-                                                 ids, instance_id)
-            out[instance_id] = {
-                n: [round(float(uv[i, 0]), 3), round(float(uv[i, 1]), 3),
-                    round(float(z[i]), 5), bool(vis[i])]
-                for i, n in enumerate(names)
-            }
-        return out
-
-
 def capture_scene(world: World, plan: ScenePlan, objects: ObjectSet, scene_dir: Path,
                   camera: CameraSpec, extra_meta: dict[str, Any] | None = None,
-                  on_frame=None) -> int:
+                  on_frame=None, workers: FrameWorkers | None = None) -> int:
     """Renders and writes one scene, skipping frames already committed.
 
     Args:
@@ -251,6 +221,8 @@ def capture_scene(world: World, plan: ScenePlan, objects: ObjectSet, scene_dir: 
         camera: Intrinsics and image size.
         extra_meta: Merged into ``scene.yaml``'s ground truth (e.g. generator settings).
         on_frame: Called once per frame written or found done.
+        workers: Where ground truth is computed and files are written while the next
+            frame renders; None computes them in this thread, one frame at a time.
 
     Returns:
         Number of frames in the scene.
@@ -267,15 +239,24 @@ def capture_scene(world: World, plan: ScenePlan, objects: ObjectSet, scene_dir: 
                 break
     meta = _meta(plan, len(views), world.renderer, extra_meta or {})
     writer = SceneWriter(scene_dir, camera.K, camera.width, camera.height, meta)
-    truth = _FrameTruth(plan, bodies, objects)
+    truth = FrameTruth.create(plan.placements, bodies, objects.categories)
     done = writer.done
     keypoints: dict[int, Any] = {}
     kp_file = layout.keypoints_path(scene_dir)
     if kp_file.is_file() and done:
         old = layout.read_yaml(kp_file)
         keypoints = {int(k): v for k, v in (old.get("frames") or {}).items() if int(k) in done}
-    pending: list[Future] = []
-    with ThreadPoolExecutor(max_workers=1) as pool:
+    local = FrameWorkers(0) if workers is None else workers
+    pending: deque[tuple[int, np.ndarray, Future]] = deque()
+
+    def commit_oldest() -> None:
+        index, T_cam, future = pending.popleft()
+        keypoints[index] = future.result()
+        writer.commit(index, T_cam)  # only once the frame's files are on disk
+        if on_frame:
+            on_frame()
+
+    try:
         for index, (T_cam, q) in enumerate(views):
             if index in done:
                 if index not in keypoints:  # committed just before a kill: rebuild from disk
@@ -288,18 +269,15 @@ def capture_scene(world: World, plan: ScenePlan, objects: ObjectSet, scene_dir: 
             world.set_arm(q)
             rgb, depth, seg = world.render(T_cam, camera.K, camera.width, camera.height,
                                            plan.light)
-            depth_q = maths.quantise_depth(depth)
-            ids = truth.instances(seg)
-            canonical = maths.canonical_coordinates(depth, camera.K, T_cam, ids, truth.canon)
-            keypoints[index] = truth.frame_keypoints(camera.K, T_cam, depth_q, ids)
-            while len(pending) >= 2:
-                pending.pop(0).result()
-            pending.append(pool.submit(writer.write_frame, index, rgb, depth_q, ids > 0, T_cam,
-                                       ids, canonical))
-            if on_frame:
-                pending[-1].add_done_callback(lambda _f: on_frame())
-        for f in pending:
-            f.result()
+            while len(pending) >= IN_FLIGHT:
+                commit_oldest()
+            frame = RenderedFrame(Path(scene_dir), index, rgb, depth, seg, T_cam, camera.K)
+            pending.append((index, T_cam, local.submit(frame, truth)))
+        while pending:
+            commit_oldest()
+    finally:
+        for _, _, future in pending:  # a failure: frames not committed are redone on resume
+            future.cancel()
     layout.atomic_write_yaml(kp_file, {
         "format": KEYPOINT_FORMAT,
         "categories": {c.name: {k: list(v) for k, v in c.keypoints.items()}

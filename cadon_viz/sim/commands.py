@@ -14,6 +14,7 @@ def generate(
     meshes: Path | None = None,
     categories: Path | None = None,
     renderer: str = "auto",
+    workers: int = 1,
 ) -> int:
     """Generates a simulated dataset: a Panda-held RGB-D camera around procedural or user objects.
 
@@ -30,13 +31,16 @@ def generate(
         meshes: Folder of user objects, one <object>/textured.obj (+ .mtl + texture) each.
         categories: Yaml mapping the user objects to categories (with --meshes).
         renderer: auto (EGL where it loads, else TinyRenderer), egl or tiny.
+        workers: Processes that compute ground truth and write files while the next frame
+            renders (0: all in one process).
     """
     from cadon_viz.data import DatasetError
     from cadon_viz.sim.presets import generate_dataset
 
     try:
         summary = generate_dataset(out, preset=preset, seed=seed, width=width, height=height,
-                                   meshes=meshes, categories=categories, renderer=renderer)
+                                   meshes=meshes, categories=categories, renderer=renderer,
+                                   workers=workers)
     except (DatasetError, ValueError, RuntimeError) as e:
         print(f"ERROR {e}")
         return 1

@@ -64,13 +64,6 @@ def zbuffer_to_depth(zbuffer: np.ndarray, near: float, far: float) -> np.ndarray
     return np.where(z < 1.0 - 1e-7, depth, 0.0).astype(np.float32)
 
 
-def quantise_depth(depth: np.ndarray) -> np.ndarray:
-    """Depth as it reads back from the millimetre PNG (so ground truth matches the file)."""
-    mm = np.where(np.isfinite(depth) & (depth > 0), np.round(depth * 1000.0), 0.0)
-    mm = np.where(mm < 65535.5, mm, 0.0)
-    return (mm / 1000.0).astype(np.float32)
-
-
 def pose_matrix(position, quaternion_xyzw) -> np.ndarray:
     """4x4 transform from a position and an ``(x, y, z, w)`` quaternion (pybullet's order)."""
     T = np.eye(4)

@@ -17,6 +17,7 @@ import numpy as np
 
 from cadon_viz.geometry import intrinsics_from_fov
 from cadon_viz.sim import capture, objects
+from cadon_viz.sim.truth import FrameWorkers
 from cadon_viz.sim.world import World, WorldConfig
 
 
@@ -140,6 +141,7 @@ def generate_dataset(
     categories: Path | str | None = None,
     renderer: str = "auto",
     progress: bool | Callable[[int, int], None] = True,
+    workers: int = 1,
 ) -> dict[str, Any]:
     """Generates (or resumes) a simulated dataset in the Dense Object Nets layout.
 
@@ -154,6 +156,8 @@ def generate_dataset(
         renderer: ``auto``, ``egl`` or ``tiny``.
         progress: Show a tqdm bar (True), stay silent (False), or call
             ``progress(done, total)`` after each frame.
+        workers: Processes that compute ground truth and write files while the next
+            frame renders (0: in the render loop).
 
     Returns:
         Summary: ``scenes``, ``frames``, ``skipped`` (complete scenes) and ``renderer``.
@@ -171,7 +175,7 @@ def generate_dataset(
     extra = {"generator": {"preset": p.name, "seed": int(seed), "width": p.width,
                            "height": p.height}}
     with tempfile.TemporaryDirectory(prefix="cadon-sim-") as cache, \
-            World(WorldConfig(), renderer) as world:
+            World(WorldConfig(), renderer) as world, FrameWorkers(workers) as pool:
         if meshes is not None:
             object_set = objects.mesh_set(Path(meshes), Path(categories))
             extra["generator"]["meshes"] = str(meshes)
@@ -204,7 +208,8 @@ def generate_dataset(
                     frames += n
                     continue
                 n = capture.capture_scene(world, plan, object_set, scene_dir, camera, extra,
-                                          on_frame=(lambda: callback(1)) if callback else None)
+                                          on_frame=(lambda: callback(1)) if callback else None,
+                                          workers=pool)
                 if callback and n < plan.frames:
                     callback(plan.frames - n)  # unreachable viewpoints
                 frames += n
