@@ -8,8 +8,11 @@ clicks the source image in a real headless chromium.
 Measures:
     server: from the click callback's start (the click event has arrived) to the
         updated target images, markers and text handed to the websocket (flushed).
-    browser: from playwright's mouse click to the click's result text appearing
-        in the page (the images travel in the same atomic message batch).
+    browser: in the page's own clock, from the pointer going down on the source
+        image to the first animation frame after every updated target image has
+        been uploaded to WebGL (the frame that shows them has been drawn).
+    browser_text: the same start to the click's result text appearing in the page
+        (it travels in the same message batch as the images, and shows sooner).
 
 Targets: server p95 <= 30 ms, browser p95 <= 150 ms on 2 cores. The last stdout
 line is one JSON object.
@@ -30,6 +33,42 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+
+# Page hooks: the pointer-down time, texture uploads of full-size target pictures
+# (wrapping the WebGL upload calls), and the first animation frame after enough of them.
+_PAGE_HOOKS = """
+window.__lat = {down: 0, uploads: [], frames: [], text: {}, w: 0, h: 0};
+const L = window.__lat;
+document.addEventListener('pointerdown', () => {
+  L.down = performance.now(); L.uploads = []; L.frames = [];
+}, true);
+const getContext = HTMLCanvasElement.prototype.getContext;
+HTMLCanvasElement.prototype.getContext = function (type, ...rest) {
+  const gl = getContext.call(this, type, ...rest);
+  if (gl && type.startsWith('webgl') && !gl.__latWrapped) {
+    gl.__latWrapped = true;
+    for (const name of ['texImage2D', 'texSubImage2D']) {
+      const upload = gl[name].bind(gl);
+      gl[name] = (...args) => {
+        const src = args[args.length - 1];
+        if (src && src.width === L.w && src.height === L.h) L.uploads.push(performance.now());
+        return upload(...args);
+      };
+    }
+  }
+  return gl;
+};
+function tick(now) {
+  if (L.down > 0) L.frames.push(performance.now());
+  requestAnimationFrame(tick);
+}
+requestAnimationFrame(tick);
+new MutationObserver(() => {
+  const m = document.body.innerText.match(/Click (\\d+):/);
+  if (m && !(m[1] in L.text)) L.text[m[1]] = performance.now();
+}).observe(document, {subtree: true, childList: true, characterData: true});
+"""
 
 
 def _models():
@@ -76,6 +115,7 @@ def main() -> None:
             with sync_playwright() as p:
                 browser = launch_chromium(p)
                 page = browser.new_page(viewport={"width": 1280, "height": 800})
+                page.add_init_script(_PAGE_HOOKS)
                 page.goto(app.url)
                 session = app.wait_for_sessions(1, timeout=60)[0]
                 page.wait_for_selector("canvas", timeout=60_000)
@@ -89,29 +129,45 @@ def main() -> None:
                 cam = session.client.camera
                 time.sleep(2.0)
                 match = session.match
+                page.evaluate("() => Object.assign(window.__lat, {w: 640, h: 480})")
+                shown: dict = {}
                 rng = np.random.default_rng(0)
-                browser_ms = []
+                browser_ms, text_ms = [], []
                 box = page.locator("canvas").first.bounding_box()
                 for i in range(args.clicks + 3):
                     u, v = int(rng.integers(20, 620)), int(rng.integers(20, 460))
                     x, y = world_to_canvas(cam, uv_to_world(match.source_plane, u, v), box)
                     n = match.clicks + 1
-                    t0 = time.perf_counter()
                     page.mouse.click(x, y)
                     page.wait_for_function("t => document.body.innerText.includes(t)",
                                            arg=f"Click {n}:", timeout=30_000, polling=5)
-                    if i >= 3:  # warm-up clicks are not counted
-                        browser_ms.append((time.perf_counter() - t0) * 1000.0)
+                    # Target pictures that differ from the last click's; an unchanged one
+                    # (the same background colour clicked twice) is not sent again.
+                    now = {(r.target, r.model): r.image for r in match.last_results}
+                    need = sum(not np.array_equal(img, shown.get(k)) for k, img in now.items())
+                    shown = now
+                    page.wait_for_function(
+                        "n => window.__lat.uploads.length >= n && window.__lat.frames.length > 0"
+                        " && window.__lat.frames.at(-1) > window.__lat.uploads[n - 1]",
+                        arg=max(need, 1), timeout=30_000, polling=5) if need else None
+                    lat = page.evaluate("window.__lat")
+                    if i >= 3 and need:  # warm-up clicks are not counted
+                        drawn = next(t for t in lat["frames"] if t > lat["uploads"][need - 1])
+                        browser_ms.append(drawn - lat["down"])
+                    if i >= 3:
+                        text_ms.append(lat["text"][str(n)] - lat["down"])
                 server_ms = list(match.latencies_ms)[3:]
                 browser.close()
         finally:
             app.stop()
-    s, b = np.asarray(server_ms), np.asarray(browser_ms)
+    s, b, bt = np.asarray(server_ms), np.asarray(browser_ms), np.asarray(text_ms)
     result = {
         "server_p50_ms": round(float(np.percentile(s, 50)), 2),
         "server_p95_ms": round(float(np.percentile(s, 95)), 2),
         "browser_p50_ms": round(float(np.percentile(b, 50)), 2),
         "browser_p95_ms": round(float(np.percentile(b, 95)), 2),
+        "browser_text_p50_ms": round(float(np.percentile(bt, 50)), 2),
+        "browser_text_p95_ms": round(float(np.percentile(bt, 95)), 2),
         "clicks": len(b),
         "resolution": "640x480",
         "models": 2,

@@ -5,7 +5,7 @@ import pytest
 
 from cadon_viz.cli import main
 from cadon_viz.data import Dataset
-from cadon_viz.recon.tsdf import TSDFConfig, fuse, read_ply, reconstruct_scene
+from cadon_viz.recon.tsdf import TSDFConfig, fuse, read_ply, reconstruct_scene, simplify
 
 from synthetic import write_sphere_scene
 
@@ -34,6 +34,22 @@ def test_mesh_lies_on_the_true_surface(sphere_dataset):
     assert counts.min() > 20, counts
     # Colours come from the images (the test colours the sphere by its normal).
     np.testing.assert_allclose(mesh.colors[:, 2], directions[:, 2] * 0.5 + 0.5, atol=0.1)
+
+
+def test_simplified_mesh_keeps_the_surface_and_its_colours(sphere_dataset):
+    scene = Dataset.open(sphere_dataset).scenes[0]
+    mesh = fuse(scene.frames, TSDFConfig(voxel_size=0.004))
+    small = simplify(mesh, 2000)
+    assert 1000 < len(small.triangles) <= 2000 < len(mesh.triangles)
+    assert small.vertices.shape == small.colors.shape
+    assert small.triangles.max() < len(small.vertices)  # no dangling indices
+    err = np.abs(np.linalg.norm(small.vertices, axis=1) - RADIUS)
+    assert np.percentile(err, 99) < 0.004, np.percentile(err, 99)
+    directions = small.vertices / np.linalg.norm(small.vertices, axis=1, keepdims=True)
+    np.testing.assert_allclose(small.colors[:, 2], directions[:, 2] * 0.5 + 0.5, atol=0.1)
+    assert simplify(small, 10_000) is small  # already small enough
+    with pytest.raises(ValueError, match="max_triangles"):
+        simplify(mesh, 0)
 
 
 def test_reconstruct_writes_ply_and_records_it(sphere_dataset):

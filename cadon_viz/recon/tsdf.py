@@ -130,6 +130,29 @@ def read_ply(path: Path) -> Mesh:
     return Mesh(vertices, np.asarray(legacy.triangles), colors)
 
 
+def simplify(mesh: Mesh, max_triangles: int) -> Mesh:
+    """The mesh with at most ``max_triangles`` triangles (quadric decimation, colours kept).
+
+    A TSDF mesh has 30k-100k triangles; drawing one in a software-rendered browser
+    costs about 1 ms per thousand triangles a frame, so the app shows simplified copies.
+    Returns ``mesh`` itself when it is already small enough.
+    """
+    if max_triangles < 1:
+        raise ValueError(f"max_triangles must be positive, got {max_triangles}")
+    if len(mesh.triangles) <= max_triangles:
+        return mesh
+    import open3d as o3d
+
+    legacy = o3d.geometry.TriangleMesh(
+        o3d.utility.Vector3dVector(mesh.vertices), o3d.utility.Vector3iVector(mesh.triangles)
+    )
+    legacy.vertex_colors = o3d.utility.Vector3dVector(mesh.colors)
+    small = legacy.simplify_quadric_decimation(int(max_triangles))
+    small.remove_unreferenced_vertices()
+    return Mesh(np.asarray(small.vertices), np.asarray(small.triangles),
+                np.clip(np.asarray(small.vertex_colors), 0.0, 1.0))
+
+
 def reconstruct_scene(scene: Scene, config: TSDFConfig = TSDFConfig()) -> Path:
     """Fuses one scene, writes ``processed/fusion_mesh.ply`` and records it in scene.yaml."""
     from cadon_viz.data.scene import SceneMeta

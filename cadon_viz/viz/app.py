@@ -55,7 +55,7 @@ class AppContext:
     descriptors: DescriptorCache
     graph: Any = None
     rerun: RerunLog | None = None
-    _meshes: dict[str, Mesh | None] = field(default_factory=dict)
+    _meshes: dict[tuple[str, int | None], Mesh | None] = field(default_factory=dict)
     _mesh_lock: threading.Lock = field(default_factory=threading.Lock)
     tsne_results: dict[str, Any] = field(default_factory=dict)
     tsne_lock: threading.Lock = field(default_factory=threading.Lock)
@@ -72,15 +72,28 @@ class AppContext:
         """Every frame of the dataset as ``(scene, index)``."""
         return [(s.name, i) for s in self.dataset for i in s.indices]
 
-    def mesh(self, scene: str) -> Mesh | None:
-        """The scene's TSDF mesh read once (None if it has not been reconstructed)."""
+    def mesh(self, scene: str, max_triangles: int | None = None) -> Mesh | None:
+        """The scene's TSDF mesh, read once (None if it has not been reconstructed).
+
+        Args:
+            scene: Scene name.
+            max_triangles: Return a copy simplified to at most this many triangles
+                (made once and kept), for display.
+        """
         with self._mesh_lock:
-            if scene not in self._meshes:
+            if (scene, None) not in self._meshes:
                 from cadon_viz.recon.tsdf import read_ply
 
                 path = self.dataset.scene(scene).mesh_path
-                self._meshes[scene] = read_ply(path) if path is not None else None
-            return self._meshes[scene]
+                self._meshes[(scene, None)] = read_ply(path) if path is not None else None
+            full = self._meshes[(scene, None)]
+            if full is None or max_triangles is None:
+                return full
+            if (scene, max_triangles) not in self._meshes:
+                from cadon_viz.recon.tsdf import simplify
+
+                self._meshes[(scene, max_triangles)] = simplify(full, max_triangles)
+            return self._meshes[(scene, max_triangles)]
 
 
 class ClientSession:
@@ -174,6 +187,11 @@ class App:
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.server.gui.configure_theme(control_width="large", dark_mode=False)
         self.server.scene.set_up_direction("+z")
+        # In a software-rendered browser (no GPU) shadow maps, which draw every mesh
+        # again per cascade, tripled the frame time, and image-based lighting costs a
+        # fifth of it; the default lights alone light a vertex-coloured TSDF mesh well.
+        self.server.scene.configure_default_lights(True, cast_shadow=False)
+        self.server.scene.configure_environment_map(None)
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
         if ctx.rerun is not None:

@@ -32,6 +32,9 @@ if TYPE_CHECKING:
 CELL = 1.0  # image width on the wall, metres
 GAP = 0.12
 JPEG_QUALITY = 80
+# The reconstruction beside a target row is a thumbnail; more triangles only slow
+# every frame of a software-rendered browser.
+MESH_TRIANGLES = 3_000
 MODEL_COLOURS = ((0, 230, 0), (0, 190, 255), (255, 0, 220), (255, 170, 0), (255, 255, 255))
 NONE = "(none)"
 
@@ -161,7 +164,7 @@ class MatchPanel(Panel):
                                                subdivisions=2, visible=visible)
 
     def _add_reconstruction(self, i: int, key: FrameKey, centre, cell_h: float) -> None:
-        mesh = self.ctx.mesh(key[0])
+        mesh = self.ctx.mesh(key[0], MESH_TRIANGLES)
         if mesh is None:
             self._label(f"wall/t{i}_nomesh", "no mesh:\ncadon-viz reconstruct", centre, cell_h,
                         anchor="top-left", offset=(0.05, -0.1))

@@ -17,6 +17,9 @@ if TYPE_CHECKING:
     from cadon_viz.viz.app import AppContext
 
 THUMB_WIDTH = 160
+# What a software-rendered browser (no GPU) draws at interactive rates; full-size
+# TSDF meshes (30k-100k triangles) are simplified for display only.
+MESH_TRIANGLES = 40_000
 MASK_TINT = np.array([255, 40, 40], np.uint8)
 
 
@@ -84,7 +87,8 @@ class ScenesPanel(Panel):
         for f in self._frustums:
             f.remove()
         self._frustums = []
-        mesh = self.ctx.mesh(name)
+        full = self.ctx.mesh(name)
+        mesh = self.ctx.mesh(name, MESH_TRIANGLES)
         if mesh is None:
             self.client.scene.add_frame(self.node("mesh"), show_axes=False)
             self.status.content = (
@@ -93,8 +97,9 @@ class ScenesPanel(Panel):
             )
         else:
             self._add_mesh(mesh)
+            shown = "" if mesh is full else f", shown with {len(mesh.triangles):,}"
             self.status.content = (f"`{name}`: {len(scene)} frames, mesh with "
-                                   f"{len(mesh.triangles):,} triangles")
+                                   f"{len(full.triangles):,} triangles{shown}")
         positions = []
         for i, frame in enumerate(scene.frames):
             fov, aspect = frustum_params(frame.K, frame.width, frame.height)
