@@ -28,6 +28,8 @@ def main() -> None:
     parser.add_argument("--width", type=int, default=640)
     parser.add_argument("--height", type=int, default=480)
     parser.add_argument("--frames", type=int, default=20)
+    parser.add_argument("--rounds", type=int, default=7,
+                        help="interleaved bare/pipeline rounds (the ratio is their median)")
     parser.add_argument("--renderer", default="auto", choices=["auto", "egl", "tiny"])
     parser.add_argument("--workers", type=int, default=1,
                         help="ground-truth/writer processes, as generate --workers")
@@ -40,14 +42,15 @@ def main() -> None:
     from cadon_viz.geometry import intrinsics_from_fov
     from cadon_viz.sim import capture, objects
     from cadon_viz.sim.presets import scene_rng
-    from cadon_viz.sim.truth import FrameWorkers
+    from cadon_viz.sim.workers import FrameWorkers
     from cadon_viz.sim.world import World
 
     K = intrinsics_from_fov(args.width, args.height, 60.0)
     camera = capture.CameraSpec(K, args.width, args.height)
     # The worker process starts once per run, as in ``cadon-viz generate`` (like the World).
     with tempfile.TemporaryDirectory(dir=args.out_dir) as tmp, \
-            World(renderer=args.renderer) as world, FrameWorkers(args.workers) as workers:
+            World(renderer=args.renderer) as world, \
+            FrameWorkers(args.workers, world.config) as workers:
         object_set = objects.procedural_set(Path(tmp) / "assets", ("can",), 1,
                                             distractors=False)
         plan = capture.plan_sequence("bench", object_set.objects[0], object_set, args.frames,
@@ -61,10 +64,13 @@ def main() -> None:
         plan = replace(plan, frames=len(views))
 
         def bare() -> float:
-            start = time.perf_counter()
-            for T, _q in views:
+            total = 0.0
+            for T, q in views:
+                world.set_arm(q)  # the arm as the pipeline poses it (not timed)
+                start = time.perf_counter()
                 world.render(T, K, args.width, args.height, plan.light)
-            return time.perf_counter() - start
+                total += time.perf_counter() - start
+            return total
 
         def pipeline(i: int) -> float:
             start = time.perf_counter()
@@ -72,20 +78,25 @@ def main() -> None:
                                   workers=workers)
             return time.perf_counter() - start
 
-        # interleave and keep the best of three, so background load affects both alike
+        # Interleaved rounds. This machine's speed drifts by up to 30 % over seconds, so the
+        # ratio is the median of each round's pipeline time over the bare render measured
+        # just before it; the frame rates are the best of each.
         bare_s, pipe_s = [], []
-        for i in range(3):
+        for i in range(args.rounds):
             bare_s.append(bare())
             pipe_s.append(pipeline(i))
         n = len(views)
+        ratios = [p / b for p, b in zip(pipe_s, bare_s, strict=True)]
+        ratio = float(np.median(ratios))
         t_bare, t_pipe = min(bare_s), min(pipe_s)
         print(f"renderer {world.renderer}, {args.width}x{args.height}, {n} frames")
         print(f"bare render: {n / t_bare:6.2f} frames/s ({1000 * t_bare / n:.1f} ms/frame)")
         print(f"pipeline:    {n / t_pipe:6.2f} frames/s ({1000 * t_pipe / n:.1f} ms/frame)")
-        print(f"pipeline / bare render: {t_pipe / t_bare:.3f}")
+        print("pipeline / bare render per round: " + " ".join(f"{r:.3f}" for r in ratios))
+        print(f"pipeline / bare render (median): {ratio:.3f}")
         renderer = world.renderer
     print(json.dumps({
-        "pipeline_over_render": round(t_pipe / t_bare, 3),
+        "pipeline_over_render": round(ratio, 3),
         "frames_per_s": round(n / t_pipe, 2),
         "render_frames_per_s": round(n / t_bare, 2),
         "width": args.width, "height": args.height, "frames": n, "renderer": renderer,

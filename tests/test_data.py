@@ -147,3 +147,28 @@ def test_split_round_trip_and_training_sequences(tmp_path):
     layout.atomic_write_yaml(layout.scene_meta_path(d), {"split": "val"})
     with pytest.raises(DatasetError, match="split must be train or test"):
         _ = Dataset.open(tmp_path).scene("b").meta
+
+
+def test_depth_to_mm_rounds_and_zeroes_what_a_png_cannot_hold():
+    depth = np.array([[0.0, 0.0004, 0.0005, 1.2344, 65.535, 65.5356],
+                      [-1.0, np.nan, np.inf, -np.inf, 3.0, 0.001]], dtype=np.float32)
+    mm = layout.depth_to_mm(depth)
+    assert mm.dtype == np.uint16
+    assert mm.tolist() == [[0, 0, 0, 1234, 65535, 0], [0, 0, 0, 0, 3000, 1]]
+
+
+def test_canonical_written_encoded_or_as_floats_reads_back_the_same(tmp_path):
+    rng = np.random.default_rng(0)
+    coords = np.full((6, 8, 3), np.nan, dtype=np.float32)
+    coords[1:4, 2:6] = rng.uniform(-1.2, 1.2, (3, 4, 3))  # beyond [-1, 1] is clipped
+    encoded = np.zeros(coords.shape, np.uint16)
+    on = np.isfinite(coords[..., 0])
+    encoded[on] = layout.encode_canonical(coords[on])
+    layout.write_canonical(tmp_path / "a.png", coords)
+    layout.write_canonical(tmp_path / "b.png", encoded)
+    assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
+    back = layout.read_canonical(tmp_path / "a.png")
+    assert np.isnan(back[~on]).all()
+    np.testing.assert_allclose(back[on], np.clip(coords[on], -1, 1), atol=4e-5)
+    with pytest.raises(ValueError, match=r"\(H, W, 3\)"):
+        layout.write_canonical(tmp_path / "c.png", coords[..., 0])

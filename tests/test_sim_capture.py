@@ -255,3 +255,27 @@ def test_worker_process_and_render_loop_write_the_same_dataset(tiny, tmp_path):
     for scene in tiny.iterdir():
         name = "processed/ground_truth/keypoints.yaml"
         assert (inline / scene.name / name).read_bytes() == (scene / name).read_bytes()
+
+
+def test_a_scene_with_fewer_reachable_views_than_planned_is_complete(tmp_path):
+    from dataclasses import replace
+
+    from cadon_viz.sim import capture
+    from cadon_viz.sim.presets import scene_rng
+
+    objs = procedural_set(tmp_path / "assets", ("can",), 1, distractors=False)
+    K = intrinsics_from_fov(64, 48, 60.0)
+    with World(renderer="tiny") as world:
+        plan = capture.plan_sequence("s", objs.objects[0], objs, 3, scene_rng(0, 0),
+                                     world.config.table_z, np.pi)
+        reachable = [T for T in plan.candidates if world.reach(T) is not None]
+        # two reachable candidates and an unreachable one (far above the robot) for 5 frames
+        far = np.eye(4)
+        far[:3, 3] = [0.0, 0.0, 3.0]
+        plan = replace(plan, candidates=(reachable[0], far, reachable[1]), frames=5)
+        n = capture.capture_scene(world, plan, objs, tmp_path / "s",
+                                  capture.CameraSpec(K, 64, 48))
+    assert n == 2
+    meta = layout.read_yaml(layout.scene_meta_path(tmp_path / "s"))
+    assert meta["ground_truth"]["frames"] == 2
+    assert capture.scene_complete(tmp_path / "s")

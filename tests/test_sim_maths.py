@@ -95,3 +95,23 @@ def test_mesh_set_errors_name_the_file(tmp_path):
     bad.write_text("objects: 3\n")
     with pytest.raises(DatasetError, match="categories"):
         mesh_set(tmp_path, bad)
+
+
+def test_canonical_points_match_the_image_and_unknown_bodies_are_background():
+    from cadon_viz.sim.truth import FrameTruth
+
+    K = intrinsics_from_fov(40, 30, 60.0)
+    T_cam = look_at(np.array([0.0, 0.0, 1.0]), np.zeros(3), up=np.array([0.0, 1.0, 0.0]))
+    depth = np.ones((30, 40), np.float32)
+    depth[0] = 0  # no return: not lifted
+    ids = np.zeros((30, 40), np.int32)
+    ids[:, 10:20] = 1
+    objects = {1: (np.eye(4), np.full(3, 0.5))}
+    rows, cols, values = maths.canonical_points(depth, K, T_cam, ids, objects)
+    image = maths.canonical_coordinates(depth, K, T_cam, ids, objects)
+    assert len(rows) == 29 * 10 and (rows > 0).all()
+    np.testing.assert_allclose(image[rows, cols], values.astype(np.float32))
+    assert np.isnan(image[0]).all() and np.isnan(image[:, :10]).all()
+    truth = FrameTruth(np.array([0, 0, 7], dtype=np.int32), {}, {})  # body 1 is instance 7
+    seg = np.array([[-1, 0, 1, 2, 99, -5]], dtype=np.int32)
+    assert truth.instances(seg).tolist() == [[0, 0, 7, 0, 0, 0]]

@@ -127,8 +127,18 @@ def atomic_write_yaml(path: Path, data: Any, fsync: bool = False) -> None:
     atomic_write_text(path, dump_yaml(data), fsync)
 
 
+# libyaml's safe loader and dumper where PyYAML was built with it (about 8x faster)
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+_YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+
 def dump_yaml(data: Any) -> str:
-    return yaml.safe_dump(data, sort_keys=False, default_flow_style=None)
+    return yaml.dump(data, Dumper=_YAML_DUMPER, sort_keys=False, default_flow_style=None)
+
+
+def load_yaml(text: str) -> Any:
+    """Parses yaml text with the safe loader (raises ``yaml.YAMLError``)."""
+    return yaml.load(text, Loader=_YAML_LOADER)
 
 
 def write_png(path: Path, image: np.ndarray) -> None:
@@ -184,8 +194,10 @@ def read_depth(path: Path) -> np.ndarray:
 def depth_to_mm(depth_m: np.ndarray) -> np.ndarray:
     """Metres as the uint16 millimetres a depth PNG holds; non-finite, negative or too
     far becomes 0."""
-    mm = np.where(np.isfinite(depth_m) & (depth_m > 0), depth_m * DEPTH_SCALE, 0.0)
-    return np.where(mm < 65535.5, np.round(mm), 0.0).astype(np.uint16)
+    mm = np.asarray(depth_m, dtype=np.float32) * np.float32(DEPTH_SCALE)  # a new array
+    mm[~(mm < 65535.5)] = 0  # NaN, +inf and beyond the uint16 range
+    np.maximum(mm, 0, out=mm)  # negative and -inf
+    return np.rint(mm, out=mm).astype(np.uint16)
 
 
 def write_depth(path: Path, depth: np.ndarray) -> None:
@@ -219,19 +231,33 @@ def read_instance_mask(path: Path) -> np.ndarray:
 
 def write_instance_mask(path: Path, ids: np.ndarray) -> None:
     ids = np.asarray(ids)
-    if ids.min(initial=0) < 0 or ids.max(initial=0) > 65535:
-        raise ValueError("instance ids must lie in 0..65535")
-    write_png(path, ids.astype(np.uint16))
+    if ids.dtype != np.uint16:
+        if ids.min(initial=0) < 0 or ids.max(initial=0) > 65535:
+            raise ValueError("instance ids must lie in 0..65535")
+        ids = ids.astype(np.uint16)
+    write_png(path, ids)
+
+
+def encode_canonical(values: np.ndarray) -> np.ndarray:
+    """Canonical coordinates in [-1, 1] as the uint16 values :func:`write_canonical`
+    stores (1..65535; 0 is kept for pixels off every object)."""
+    v = np.clip(np.asarray(values, dtype=np.float64), -1.0, 1.0)
+    return np.round((v + 1.0) / 2.0 * 65534.0 + 1.0).astype(np.uint16)
 
 
 def write_canonical(path: Path, coords: np.ndarray) -> None:
     """Writes ``(H, W, 3)`` canonical coordinates in [-1, 1] (NaN = no object) losslessly
-    enough (about 3e-5) as a 16-bit PNG; value 0 marks pixels off every object."""
+    enough (about 3e-5) as a 16-bit PNG; value 0 marks pixels off every object.
+    A uint16 array is taken as already encoded (:func:`encode_canonical`)."""
     c = np.asarray(coords)
-    finite = np.isfinite(c[..., 0]) & np.isfinite(c[..., 1]) & np.isfinite(c[..., 2])
-    encoded = np.zeros(c.shape, dtype=np.uint16)
-    values = c[finite]  # objects cover a fraction of the image: encode only those
-    encoded[finite] = np.round((np.clip(values, -1.0, 1.0) + 1.0) / 2.0 * 65534.0 + 1.0)
+    if c.ndim != 3 or c.shape[2] != 3:
+        raise ValueError(f"canonical coordinates must be (H, W, 3), got {c.shape}")
+    if c.dtype == np.uint16:
+        encoded = np.ascontiguousarray(c)
+    else:
+        finite = np.isfinite(c[..., 0]) & np.isfinite(c[..., 1]) & np.isfinite(c[..., 2])
+        encoded = np.zeros(c.shape, dtype=np.uint16)
+        encoded[finite] = encode_canonical(c[finite])  # objects cover a fraction of it
     ok, buf = cv2.imencode(".png", encoded)  # channel order kept as x, y, z on purpose
     if not ok:
         raise DatasetError(path, "could not encode canonical coordinates")
@@ -256,8 +282,7 @@ def read_yaml(path: Path) -> Any:
     if not path.is_file():
         raise DatasetError(path, "file is missing")
     try:
-        with open(path, encoding="utf-8") as f:
-            return yaml.safe_load(f)
+        return load_yaml(path.read_text(encoding="utf-8"))
     except yaml.YAMLError as e:
         where = getattr(e, "problem_mark", None)
         at = f" (line {where.line + 1})" if where is not None else ""

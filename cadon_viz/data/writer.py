@@ -11,7 +11,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from cadon_viz.data import layout
 from cadon_viz.data.scene import Scene, SceneMeta
@@ -82,7 +81,7 @@ class SceneWriter:
         self._entries[int(index)] = layout.pose_entry_text(int(index), T)
         # read back through the same text, so in-memory poses equal what a reader gets
         self.poses[int(index)] = layout.pose_entry_to_matrix(
-            next(iter(yaml.safe_load(self._entries[int(index)]).values()))
+            next(iter(layout.load_yaml(self._entries[int(index)]).values()))
         )
         text = "".join(self._entries[i] for i in sorted(self._entries))
         layout.atomic_write_text(layout.pose_data_path(self.scene_dir), text)

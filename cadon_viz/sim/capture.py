@@ -37,7 +37,8 @@ import numpy as np
 from cadon_viz.data import ObjectInfo, SceneMeta, SceneWriter, layout
 from cadon_viz.sim import maths
 from cadon_viz.sim.objects import ObjectAsset, ObjectSet
-from cadon_viz.sim.truth import FrameTruth, FrameWorkers, RenderedFrame
+from cadon_viz.sim.truth import FrameTruth, RenderedFrame
+from cadon_viz.sim.workers import FrameWorkers
 from cadon_viz.sim.world import World
 
 KEYPOINT_FORMAT = "cadon_viz.sim.keypoints/1"
@@ -222,7 +223,9 @@ def capture_scene(world: World, plan: ScenePlan, objects: ObjectSet, scene_dir: 
         extra_meta: Merged into ``scene.yaml``'s ground truth (e.g. generator settings).
         on_frame: Called once per frame written or found done.
         workers: Where ground truth is computed and files are written while the next
-            frame renders; None computes them in this thread, one frame at a time.
+            frame renders, and the viewpoints' inverse kinematics runs ahead
+            (:class:`cadon_viz.sim.workers.FrameWorkers`); None does all of it in this
+            thread, one frame at a time.
 
     Returns:
         Number of frames in the scene.
@@ -230,15 +233,10 @@ def capture_scene(world: World, plan: ScenePlan, objects: ObjectSet, scene_dir: 
     world.reset(plan.table_rgba)
     bodies = {world.add_object(p.asset, p.T_world_object): p.instance_id
               for p in plan.placements}
-    views = []
-    for T in plan.candidates:
-        reached = world.reach(T)
-        if reached is not None:
-            views.append(reached)
-            if len(views) == plan.frames:
-                break
-    meta = _meta(plan, len(views), world.renderer, extra_meta or {})
-    writer = SceneWriter(scene_dir, camera.K, camera.width, camera.height, meta)
+
+    # the planned frame count until the last candidate is tried (scene_complete reads it)
+    writer = SceneWriter(scene_dir, camera.K, camera.width, camera.height,
+                         _meta(plan, plan.frames, world.renderer, extra_meta or {}))
     truth = FrameTruth.create(plan.placements, bodies, objects.categories)
     done = writer.done
     keypoints: dict[int, Any] = {}
@@ -256,8 +254,10 @@ def capture_scene(world: World, plan: ScenePlan, objects: ObjectSet, scene_dir: 
         if on_frame:
             on_frame()
 
+    n_frames = 0
     try:
-        for index, (T_cam, q) in enumerate(views):
+        for index, (T_cam, q) in enumerate(local.views(world, plan.candidates, plan.frames)):
+            n_frames = index + 1
             if index in done:
                 if index not in keypoints:  # committed just before a kill: rebuild from disk
                     depth_q = layout.read_depth(layout.depth_path(scene_dir, index))
@@ -278,6 +278,8 @@ def capture_scene(world: World, plan: ScenePlan, objects: ObjectSet, scene_dir: 
     finally:
         for _, _, future in pending:  # a failure: frames not committed are redone on resume
             future.cancel()
+    if n_frames != plan.frames:  # fewer viewpoints were reachable than planned
+        writer.write_meta(_meta(plan, n_frames, world.renderer, extra_meta or {}))
     layout.atomic_write_yaml(kp_file, {
         "format": KEYPOINT_FORMAT,
         "categories": {c.name: {k: list(v) for k, v in c.keypoints.items()}
@@ -287,4 +289,4 @@ def capture_scene(world: World, plan: ScenePlan, objects: ObjectSet, scene_dir: 
                       for p in plan.placements if p.asset.category is not None},
         "frames": {i: keypoints[i] for i in sorted(keypoints)},
     })
-    return len(views)
+    return n_frames

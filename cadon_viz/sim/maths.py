@@ -152,16 +152,16 @@ def _rigid_apply(T: np.ndarray, points: np.ndarray) -> np.ndarray:
     return points @ np.ascontiguousarray(T[:3, :3].T) + T[:3, 3]
 
 
-def canonical_coordinates(
+def canonical_points(
     depth: np.ndarray,
     K: np.ndarray,
     T_world_camera: np.ndarray,
     instance_mask: np.ndarray,
     objects: dict[int, tuple[np.ndarray, np.ndarray]],
-) -> np.ndarray:
-    """Per-pixel canonical coordinates ``(H, W, 3)`` float32, NaN off the listed objects.
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Canonical coordinates of the pixels of the listed objects, as pixel lists.
 
-    Only pixels of the listed instances are lifted (vectorised, per instance).
+    Only pixels of the listed instances with depth are lifted (vectorised, per instance).
 
     Args:
         depth: ``(H, W)`` metric depth.
@@ -170,9 +170,11 @@ def canonical_coordinates(
         instance_mask: ``(H, W)`` instance ids.
         objects: instance id -> ``(T_world_object, half_size)``; the canonical
             coordinate is the object-frame point divided by ``half_size``.
+
+    Returns:
+        ``rows (N,)``, ``cols (N,)`` and their canonical coordinates ``(N, 3)`` float64.
     """
-    height, width = depth.shape
-    out = np.full((height, width, 3), np.nan, dtype=np.float32)
+    all_rows, all_cols, all_values = [], [], []
     for instance_id, (T_world_object, half_size) in objects.items():
         rows, cols = np.nonzero((instance_mask == instance_id) & (depth > 0))
         if len(rows) == 0:
@@ -181,7 +183,28 @@ def canonical_coordinates(
         cam = backproject(uv, depth[rows, cols].astype(np.float64), K)
         T_object_camera = invert_transform(T_world_object) @ T_world_camera
         local = _rigid_apply(T_object_camera, cam)
-        out[rows, cols] = local / np.asarray(half_size, dtype=np.float64)[None, :]
+        all_rows.append(rows)
+        all_cols.append(cols)
+        all_values.append(local / np.asarray(half_size, dtype=np.float64)[None, :])
+    if not all_rows:
+        empty = np.zeros(0, dtype=np.intp)
+        return empty, empty, np.zeros((0, 3))
+    return np.concatenate(all_rows), np.concatenate(all_cols), np.concatenate(all_values)
+
+
+def canonical_coordinates(
+    depth: np.ndarray,
+    K: np.ndarray,
+    T_world_camera: np.ndarray,
+    instance_mask: np.ndarray,
+    objects: dict[int, tuple[np.ndarray, np.ndarray]],
+) -> np.ndarray:
+    """Per-pixel canonical coordinates ``(H, W, 3)`` float32, NaN off the listed objects
+    (arguments as :func:`canonical_points`)."""
+    height, width = depth.shape
+    out = np.full((height, width, 3), np.nan, dtype=np.float32)
+    rows, cols, values = canonical_points(depth, K, T_world_camera, instance_mask, objects)
+    out[rows, cols] = values
     return out
 
 

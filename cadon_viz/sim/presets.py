@@ -17,7 +17,7 @@ import numpy as np
 
 from cadon_viz.geometry import intrinsics_from_fov
 from cadon_viz.sim import capture, objects
-from cadon_viz.sim.truth import FrameWorkers
+from cadon_viz.sim.workers import FrameWorkers
 from cadon_viz.sim.world import World, WorldConfig
 
 
@@ -175,7 +175,8 @@ def generate_dataset(
     extra = {"generator": {"preset": p.name, "seed": int(seed), "width": p.width,
                            "height": p.height}}
     with tempfile.TemporaryDirectory(prefix="cadon-sim-") as cache, \
-            World(WorldConfig(), renderer) as world, FrameWorkers(workers) as pool:
+            World(WorldConfig(), renderer) as world, \
+            FrameWorkers(workers, world.config) as pool:
         if meshes is not None:
             object_set = objects.mesh_set(Path(meshes), Path(categories))
             extra["generator"]["meshes"] = str(meshes)

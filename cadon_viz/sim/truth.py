@@ -5,19 +5,13 @@ process: millimetre depth, instance ids, the object mask, canonical
 coordinates, projected keypoints and the five image files of the frame. The
 render loop only commits the frame (``pose_data.yaml``) once its files are on
 disk, so the on-disk guarantees of :class:`cadon_viz.data.SceneWriter` hold.
-
-Why a process and not a thread: pybullet keeps the GIL while it renders, so a
-writer thread only ran between frames; a process encodes PNGs while the next
-frame renders.
+:mod:`cadon_viz.sim.workers` runs this in worker processes.
 """
 
 from __future__ import annotations
 
-import multiprocessing
-from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -55,10 +49,10 @@ class FrameTruth:
         return FrameTruth(lut, canon, keypoints)
 
     def instances(self, seg: np.ndarray) -> np.ndarray:
-        """Instance ids ``(H, W)`` from pybullet body ids (-1 = background)."""
-        n = len(self.lut)
-        inside = (seg >= -1) & (seg < n - 1)
-        return np.where(inside, self.lut[np.clip(seg + 1, 0, n - 1)], 0)
+        """Instance ids ``(H, W)`` uint16 from pybullet body ids (-1 = background)."""
+        # a 0 after the table, so that clipping sends unknown ids to 0 at both ends
+        padded = np.concatenate([self.lut, [0]]).astype(np.uint16)
+        return np.take(padded, np.asarray(seg) + 1, mode="clip")
 
     def frame_keypoints(self, K, T_world_camera, depth_q, ids) -> dict[int, dict[str, list]]:
         """instance id -> keypoint -> ``[u, v, z, visible]`` in one frame."""
@@ -97,50 +91,10 @@ def truth_and_files(frame: RenderedFrame, truth: FrameTruth) -> dict[int, dict[s
     mm = layout.depth_to_mm(frame.depth)
     depth_q = mm.astype(np.float32) / layout.DEPTH_SCALE  # exactly what read_depth returns
     ids = truth.instances(frame.seg)
-    canonical = maths.canonical_coordinates(frame.depth, frame.K, frame.T_world_camera, ids,
-                                            truth.canon)
+    rows, cols, values = maths.canonical_points(frame.depth, frame.K, frame.T_world_camera, ids,
+                                                truth.canon)
+    canonical = np.zeros(frame.depth.shape + (3,), dtype=np.uint16)  # encoded, 0 = off
+    canonical[rows, cols] = layout.encode_canonical(values)
     keypoints = truth.frame_keypoints(frame.K, frame.T_world_camera, depth_q, ids)
     write_frame_files(frame.scene_dir, frame.index, frame.rgb, mm, ids > 0, ids, canonical)
     return keypoints
-
-
-class FrameWorkers:
-    """A worker process for :func:`truth_and_files`, started once per generate run.
-
-    Args:
-        processes: Worker processes; 0 computes in the calling thread (tests, debugging).
-    """
-
-    def __init__(self, processes: int = 1):
-        self.processes = int(processes)
-        self._pool: ProcessPoolExecutor | None = None
-        if self.processes > 0:
-            # spawn: forking a process that holds an EGL context and LLVM threads is unsafe
-            self._pool = ProcessPoolExecutor(
-                self.processes, mp_context=multiprocessing.get_context("spawn"))
-            self._pool.submit(_warm).result()  # imports done before the first frame
-
-    def submit(self, frame: RenderedFrame, truth: FrameTruth) -> Future:
-        if self._pool is None:
-            future: Future = Future()
-            try:
-                future.set_result(truth_and_files(frame, truth))
-            except Exception as exc:  # noqa: BLE001 - handed to the caller via the future
-                future.set_exception(exc)
-            return future
-        return self._pool.submit(truth_and_files, frame, truth)
-
-    def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
-
-    def __enter__(self) -> FrameWorkers:
-        return self
-
-    def __exit__(self, *exc: Any) -> None:
-        self.close()
-
-
-def _warm() -> None:
-    import cadon_viz.data.writer  # noqa: F401

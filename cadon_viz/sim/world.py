@@ -54,6 +54,10 @@ class WorldConfig:
         camera_offset: Camera distance in front of the grasp target.
         ik_position_tol: Largest accepted IK position error (metres).
         ik_angle_tol_deg: Largest accepted IK orientation error.
+        ik_iterations: IK iterations per attempt.
+        ik_give_up: Position error (metres) after the first attempt beyond which a
+            viewpoint counts as unreachable without a second attempt (nearly all
+            that end up reachable are within 1 cm by then; this halves the IK time).
         shadows: Render shadows.
     """
 
@@ -64,6 +68,8 @@ class WorldConfig:
     camera_offset: float = 0.03
     ik_position_tol: float = 0.004
     ik_angle_tol_deg: float = 1.5
+    ik_iterations: int = 100
+    ik_give_up: float = 0.05
     shadows: bool = True
 
 
@@ -92,22 +98,23 @@ class World:
     Args:
         config: Rig layout.
         renderer: ``auto`` (EGL where the plugin loads, else TinyRenderer), ``egl``
-            or ``tiny``.
+            or ``tiny``; ``none`` is TinyRenderer without the notice, for a world that
+            only does inverse kinematics.
     """
 
     def __init__(self, config: WorldConfig | None = None, renderer: str = "auto"):
         import pybullet as p
         import pybullet_data
 
-        if renderer not in ("auto", "egl", "tiny"):
-            raise ValueError(f"renderer must be auto, egl or tiny, not {renderer!r}")
+        if renderer not in ("auto", "egl", "tiny", "none"):
+            raise ValueError(f"renderer must be auto, egl, tiny or none, not {renderer!r}")
         self.p = p
         self.config = config or WorldConfig()
         self.data_path = pybullet_data.getDataPath()
         with _quiet():
             self.client = p.connect(p.DIRECT)
             self.renderer, self._plugin = "tiny", -1
-            egl = pkgutil.get_loader("eglRenderer") if renderer != "tiny" else None
+            egl = pkgutil.get_loader("eglRenderer") if renderer in ("auto", "egl") else None
             if egl is not None:
                 _load_triton_first()
                 self._plugin = p.loadPlugin(egl.get_filename(), "_eglRendererPlugin",
@@ -116,7 +123,7 @@ class World:
                     self.renderer = "egl"
         if renderer == "egl" and self.renderer != "egl":
             raise RuntimeError("the EGL renderer plugin did not load")
-        if self.renderer not in _ANNOUNCED:
+        if self.renderer not in _ANNOUNCED and renderer != "none":  # none: IK only
             _ANNOUNCED.add(self.renderer)
             name = "EGL (hardware OpenGL)" if self.renderer == "egl" else "TinyRenderer (CPU)"
             print(f"cadon-viz sim: rendering with {name}", file=sys.stderr)
@@ -215,17 +222,21 @@ class World:
         pos, quat = maths.matrix_to_pos_quat(T_link)
         self.set_arm(np.array(PANDA_REST))
         ranges = [u - lo for lo, u in zip(self._lower, self._upper, strict=True)]
+        cfg = self.config
         for _ in range(attempts):
             q = p.calculateInverseKinematics(
                 self.robot, PANDA_CAMERA_LINK, pos, quat, lowerLimits=self._lower,
                 upperLimits=self._upper, jointRanges=ranges, restPoses=list(PANDA_REST),
-                maxNumIterations=200, residualThreshold=1e-6, physicsClientId=c,
+                maxNumIterations=cfg.ik_iterations, residualThreshold=1e-6,
+                physicsClientId=c,
             )
             q = np.clip(np.array(q), self._lower, self._upper)
             self.set_arm(q)
             actual = self.camera_pose()
             if self._close(actual, T_world_camera):
                 return actual, q
+            if np.linalg.norm(actual[:3, 3] - T_world_camera[:3, 3]) > cfg.ik_give_up:
+                return None
         return None
 
     def _close(self, T_a: np.ndarray, T_b: np.ndarray) -> bool:

@@ -1,0 +1,334 @@
+"""Worker processes that compute ground truth and write frame files while the next
+frame renders.
+
+Why processes, and why this hand-over:
+
+- pybullet keeps the GIL while it renders, so a thread would only run between frames.
+- A ``ProcessPoolExecutor`` hands work over in a feeder thread, which also needs the
+  GIL: frame i reached its worker only after frame i + 1 had rendered.
+- So the render loop copies each frame's arrays into a shared-memory slot (Linux
+  ``memfd``, sent once to the worker as a file descriptor) and sends only a small
+  message. Piping the 3 MB frame instead cost about 5 ms a frame of waiting for the
+  worker to read it.
+- Workers run at idle priority (``SCHED_IDLE``): they use the cores the renderer leaves
+  free and do not slow the render itself.
+"""
+
+from __future__ import annotations
+
+import mmap
+import multiprocessing
+import os
+from collections import deque
+from collections.abc import Iterator
+from concurrent.futures import Future
+from dataclasses import replace
+from multiprocessing import reduction
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from cadon_viz.sim.truth import FrameTruth, RenderedFrame, truth_and_files
+
+if TYPE_CHECKING:
+    from cadon_viz.sim.world import World, WorldConfig
+
+SLOTS = 3  # frames a worker can hold at once (the render loop keeps 2 in flight)
+_ARRAYS = ("rgb", "depth", "seg")
+_SHARED = hasattr(os, "memfd_create") and hasattr(reduction, "send_handle")
+
+
+class FrameWorkers:
+    """Worker processes for :func:`truth_and_files`, started once per generate run.
+
+    Args:
+        processes: Worker processes; 0 computes in the calling thread (tests, debugging).
+        world_config: The rig of the rendering world. Given (and ``processes`` > 0), one
+            more idle-priority process runs the inverse kinematics of each scene's
+            viewpoints ahead of the render loop (:meth:`views`).
+    """
+
+    def __init__(self, processes: int = 1, world_config: WorldConfig | None = None):
+        self.processes = int(processes)
+        self._workers: list[_Worker] = []
+        self._views: _ViewFinder | None = None
+        self._next = 0
+        if self.processes > 0:
+            # spawn: forking a process that holds an EGL context and LLVM threads is unsafe
+            context = multiprocessing.get_context("spawn")
+            try:
+                if world_config is not None:
+                    self._views = _ViewFinder(context, world_config)
+                for _ in range(self.processes):
+                    self._workers.append(_Worker(context))
+            except BaseException:
+                self.close()
+                raise
+
+    def views(self, world: World, candidates, frames: int) -> Iterator[tuple[np.ndarray,
+                                                                            np.ndarray]]:
+        """The first ``frames`` reachable candidate camera poses, as ``(T_world_camera,
+        joint angles)`` from :meth:`World.reach`: from the IK process where it runs for
+        this world's rig (the same results), else computed here one by one."""
+        if self._views is not None and self._views.config == world.config:
+            return self._views.views(candidates, frames)
+        return _reach_inline(world, candidates, frames)
+
+    def submit(self, frame: RenderedFrame, truth: FrameTruth) -> Future:
+        """Starts one frame's ground truth and files; the future gives its keypoints."""
+        if not self._workers:
+            future: Future = Future()
+            try:
+                future.set_result(truth_and_files(frame, truth))
+            except Exception as exc:  # noqa: BLE001 - handed to the caller via the future
+                future.set_exception(exc)
+            return future
+        worker = self._workers[self._next % len(self._workers)]
+        self._next += 1
+        return worker.submit(frame, truth)
+
+    def close(self) -> None:
+        for worker in self._workers:
+            worker.close()
+        self._workers = []
+        if self._views is not None:
+            self._views.close()
+            self._views = None
+
+    def __enter__(self) -> FrameWorkers:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+class _PipeFuture(Future):
+    """A future whose result is read from its worker's pipe when it is asked for."""
+
+    def __init__(self, worker: _Worker, slot: int | None) -> None:
+        super().__init__()
+        self.worker, self.slot = worker, slot
+
+    def result(self, timeout: float | None = None) -> Any:
+        if not self.done():
+            self.worker.receive_until(self)
+        return super().result(timeout)
+
+
+class _Worker:
+    """One worker process, its pipe and its shared-memory slots.
+
+    Results come back in the order frames were sent; a slot is reused only once the
+    result of the frame in it has been read.
+    """
+
+    def __init__(self, context) -> None:
+        self._conn, child = context.Pipe(duplex=True)
+        self._process = context.Process(target=_serve, args=(child,), daemon=True,
+                                        name="cadon-viz-truth")
+        self._process.start()
+        child.close()
+        self._link = _Link(self._conn, self._process)
+        self._waiting: deque[_PipeFuture] = deque()
+        self._slots: list[mmap.mmap | None] = [None] * SLOTS
+        self._free = deque(range(SLOTS))
+        self._link.receive()  # the worker's imports are done before the first frame
+
+    def submit(self, frame: RenderedFrame, truth: FrameTruth) -> Future:
+        if not _SHARED:
+            future = _PipeFuture(self, None)
+            self._link.send(("frame", frame, truth, None))
+        else:
+            if not self._free:
+                self.receive_until(self._waiting[0])
+            slot = self._free.popleft()
+            future = _PipeFuture(self, slot)
+            arrays = [np.ascontiguousarray(getattr(frame, name)) for name in _ARRAYS]
+            self._ensure(slot, sum(a.nbytes for a in arrays))
+            specs, offset = [], 0
+            for a in arrays:
+                np.frombuffer(self._slots[slot], np.uint8, a.nbytes, offset)[:] = \
+                    a.reshape(-1).view(np.uint8)
+                specs.append((offset, a.shape, a.dtype.str))
+                offset += a.nbytes
+            small = replace(frame, **{name: None for name in _ARRAYS})
+            self._link.send(("frame", small, truth, (slot, specs)))
+        self._waiting.append(future)
+        return future
+
+    def _ensure(self, slot: int, nbytes: int) -> None:
+        """Gives ``slot`` at least ``nbytes`` of shared memory, shared with the worker."""
+        current = self._slots[slot]
+        if current is not None and len(current) >= nbytes:
+            return
+        fd = os.memfd_create(f"cadon-viz-frame-{slot}")
+        try:
+            os.ftruncate(fd, nbytes)
+            buffer = mmap.mmap(fd, nbytes)
+            self._link.send(("slot", slot, nbytes))
+            try:
+                reduction.send_handle(self._conn, fd, self._process.pid)
+            except OSError as exc:
+                raise self._link.stopped() from exc
+        finally:
+            os.close(fd)
+        if current is not None:
+            current.close()
+        self._slots[slot] = buffer
+
+    def receive_until(self, future: _PipeFuture) -> None:
+        while not future.done():
+            oldest = self._waiting.popleft()
+            ok, value = self._link.receive()
+            if oldest.slot is not None:
+                self._free.append(oldest.slot)
+            if oldest.cancelled():
+                continue
+            if ok:
+                oldest.set_result(value)
+            else:
+                oldest.set_exception(value)
+
+    def close(self) -> None:
+        self._link.close()
+        for buffer in self._slots:
+            if buffer is not None:
+                buffer.close()
+        self._slots = [None] * SLOTS
+
+
+class _Link:
+    """The render loop's end of a pipe to a worker process: errors name the process."""
+
+    def __init__(self, conn, process) -> None:
+        self.conn, self.process = conn, process
+
+    def send(self, message: Any) -> None:
+        try:
+            self.conn.send(message)
+        except OSError as exc:
+            raise self.stopped() from exc
+
+    def receive(self) -> Any:
+        try:
+            return self.conn.recv()
+        except (EOFError, OSError) as exc:
+            raise self.stopped() from exc
+
+    def stopped(self) -> RuntimeError:
+        self.process.join(timeout=1)
+        return RuntimeError(
+            f"the {self.process.name} worker process stopped (exit code "
+            f"{self.process.exitcode}); frames not yet committed are redone on resume")
+
+    def close(self) -> None:
+        try:
+            self.conn.send(None)
+        except (OSError, ValueError):
+            pass
+        self.process.join(timeout=10)
+        if self.process.is_alive():
+            self.process.kill()
+            self.process.join()
+        self.conn.close()
+
+
+def _serve(conn) -> None:
+    """A worker's loop: frames in, ``(ok, keypoints or exception)`` out; None stops it."""
+    import cadon_viz.data.writer  # noqa: F401 - imported before the first frame
+
+    if hasattr(os, "SCHED_IDLE"):
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+    slots: dict[int, mmap.mmap] = {}
+    conn.send((True, None))
+    while True:
+        try:
+            message = conn.recv()
+        except EOFError:
+            return
+        if message is None:
+            return
+        if message[0] == "slot":
+            _, slot, nbytes = message
+            fd = reduction.recv_handle(conn)
+            try:
+                slots[slot] = mmap.mmap(fd, nbytes)
+            finally:
+                os.close(fd)
+            continue
+        _, frame, truth, shared = message
+        try:
+            if shared is not None:
+                slot, specs = shared
+                arrays = {name: np.frombuffer(slots[slot], np.dtype(dtype), int(np.prod(shape)),
+                                              offset).reshape(shape)
+                          for name, (offset, shape, dtype) in zip(_ARRAYS, specs, strict=True)}
+                frame = replace(frame, **arrays)
+            conn.send((True, truth_and_files(frame, truth)))
+        except Exception as exc:  # noqa: BLE001 - sent back to the render loop
+            try:
+                conn.send((False, exc))
+            except Exception:  # noqa: BLE001 - an exception that does not pickle
+                conn.send((False, RuntimeError(f"{type(exc).__name__}: {exc}")))
+
+
+def _reach_inline(world: World, candidates, frames: int):
+    found = 0
+    for T in candidates:
+        if found == frames:
+            return
+        reached = world.reach(T)
+        if reached is not None:
+            found += 1
+            yield reached
+
+
+class _ViewFinder:
+    """A process with its own copy of the rig that runs :meth:`World.reach` over a
+    scene's candidates and streams the reachable poses back as it finds them."""
+
+    def __init__(self, context, config: WorldConfig) -> None:
+        self.config = config
+        self._conn, child = context.Pipe(duplex=True)
+        self._process = context.Process(target=_serve_views, args=(child, config),
+                                        daemon=True, name="cadon-viz-ik")
+        self._process.start()
+        child.close()
+        self._request = 0
+        self._link = _Link(self._conn, self._process)
+        self._link.receive()  # the robot is loaded
+
+    def views(self, candidates, frames: int):
+        self._request += 1
+        request = self._request
+        self._link.send((request, [np.asarray(T) for T in candidates], int(frames)))
+        while True:
+            tag, *value = self._link.receive()
+            if tag != request:
+                continue  # left over from a scene that stopped early
+            if not value:
+                return
+            yield value[0], value[1]
+
+    def close(self) -> None:
+        self._link.close()
+
+
+def _serve_views(conn, config: WorldConfig) -> None:
+    from cadon_viz.sim.world import World
+
+    if hasattr(os, "SCHED_IDLE"):
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+    with World(config, renderer="none") as world:
+        conn.send(("ready",))
+        while True:
+            try:
+                message = conn.recv()
+            except EOFError:
+                return
+            if message is None:
+                return
+            request, candidates, frames = message
+            for T, q in _reach_inline(world, candidates, frames):
+                conn.send((request, T, q))
+            conn.send((request,))
