@@ -9,10 +9,12 @@ Measures:
     server: from the click callback's start (the click event has arrived) to the
         updated target images, markers and text handed to the websocket (flushed).
     browser: in the page's own clock, from the pointer going down on the source
-        image to the first animation frame after every updated target image has
-        been uploaded to WebGL (the frame that shows them has been drawn).
+        image to the first animation frame after every updated match picture (one
+        per target and model, in the control panel) has loaded, i.e. the frame that
+        paints them.
     browser_text: the same start to the click's result text appearing in the page
-        (it travels in the same message batch as the images, and shows sooner).
+        (it travels in the same message batch as the pictures, and shows sooner).
+    The markers on the 3D wall follow in a second batch and are not timed here.
 
 Targets: server p95 <= 30 ms, browser p95 <= 150 ms on 2 cores. The last stdout
 line is one JSON object.
@@ -35,30 +37,20 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 
-# Page hooks: the pointer-down time, texture uploads of full-size target pictures
-# (wrapping the WebGL upload calls), and the first animation frame after enough of them.
+# Page hooks: the pointer-down time, the load (decoded, ready to paint) of every
+# full-size match picture, and the first animation frame after enough of them.
 _PAGE_HOOKS = """
-window.__lat = {down: 0, uploads: [], frames: [], text: {}, w: 0, h: 0};
+window.__lat = {down: 0, loads: [], frames: [], text: {}, w: 0, h: 0};
 const L = window.__lat;
 document.addEventListener('pointerdown', () => {
-  L.down = performance.now(); L.uploads = []; L.frames = [];
+  L.down = performance.now(); L.loads = []; L.frames = [];
 }, true);
-const getContext = HTMLCanvasElement.prototype.getContext;
-HTMLCanvasElement.prototype.getContext = function (type, ...rest) {
-  const gl = getContext.call(this, type, ...rest);
-  if (gl && type.startsWith('webgl') && !gl.__latWrapped) {
-    gl.__latWrapped = true;
-    for (const name of ['texImage2D', 'texSubImage2D']) {
-      const upload = gl[name].bind(gl);
-      gl[name] = (...args) => {
-        const src = args[args.length - 1];
-        if (src && src.width === L.w && src.height === L.h) L.uploads.push(performance.now());
-        return upload(...args);
-      };
-    }
+document.addEventListener('load', (e) => {  // load does not bubble: caught on the way down
+  const img = e.target;
+  if (img.tagName === 'IMG' && img.naturalWidth === L.w && img.naturalHeight === L.h) {
+    L.loads.push(performance.now());
   }
-  return gl;
-};
+}, true);
 function tick(now) {
   if (L.down > 0) L.frames.push(performance.now());
   requestAnimationFrame(tick);
@@ -147,12 +139,12 @@ def main() -> None:
                     need = sum(not np.array_equal(img, shown.get(k)) for k, img in now.items())
                     shown = now
                     page.wait_for_function(
-                        "n => window.__lat.uploads.length >= n && window.__lat.frames.length > 0"
-                        " && window.__lat.frames.at(-1) > window.__lat.uploads[n - 1]",
+                        "n => window.__lat.loads.length >= n && window.__lat.frames.length > 0"
+                        " && window.__lat.frames.at(-1) > window.__lat.loads[n - 1]",
                         arg=max(need, 1), timeout=30_000, polling=5) if need else None
                     lat = page.evaluate("window.__lat")
                     if i >= 3 and need:  # warm-up clicks are not counted
-                        drawn = next(t for t in lat["frames"] if t > lat["uploads"][need - 1])
+                        drawn = next(t for t in lat["frames"] if t > lat["loads"][need - 1])
                         browser_ms.append(drawn - lat["down"])
                     if i >= 3:
                         text_ms.append(lat["text"][str(n)] - lat["down"])

@@ -64,6 +64,16 @@ def _not_blank(png: bytes) -> bool:
     return float(left.std()) > 10 and len(colours) > 20
 
 
+def _data_url_image(src: str) -> np.ndarray:
+    import base64
+
+    import cv2
+
+    assert src.startswith("data:image/jpeg;base64,")
+    data = np.frombuffer(base64.b64decode(src.split(",", 1)[1]), np.uint8)
+    return cv2.cvtColor(cv2.imdecode(data, cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+
+
 def test_page_loads_and_scene_renders(app, browser):
     page, session = open_page(app, browser)
     try:
@@ -103,6 +113,12 @@ def test_canvas_click_puts_marker_on_known_answer(app, browser):
         assert by_model["colour"].uv == (col, row)
         wait_text(page, f"colour: match ({col}, {row})")
         assert by_model["position"].point_world is not None
+        # The panel's match picture is the heatmap with the marker, not the plain target.
+        src_attr = page.locator('img[alt="target 1, position"]').get_attribute("src")
+        shown = _data_url_image(src_attr)
+        assert shown.shape == tgt.rgb.shape
+        assert np.abs(shown.astype(int) - by_model["position"].image).mean() < 6
+        assert np.abs(shown.astype(int) - tgt.rgb).mean() > 20
         assert app.ctx.descriptors.computed == computed  # the click never ran a model
     finally:
         page.close()

@@ -178,3 +178,21 @@ def test_graph_node_labels(tmp_path):
     assert node_labels(graph, ctx, "category") == ["ball", "orb", "ball", "orb"]
     assert node_labels(graph, ctx, "instance") == ["ball_0", "orb_1", "ball_2", "orb_3"]
     assert len(node_labels(graph, ctx, "class")) == 4
+
+
+def test_picture_html_holds_the_picture_and_an_escaped_caption():
+    import base64
+    import re
+
+    import cv2
+
+    rows, cols = np.mgrid[0:48, 0:64]
+    image = np.stack([cols * 4, rows * 5, np.full_like(rows, 30)], -1).astype(np.uint8)
+    html = pure.picture_html(image, "t1 <don> & co", quality=95)
+    assert "t1 &lt;don&gt; &amp; co" in html and "<don>" not in html
+    assert 'width="64" height="48"' in html
+    data = re.search(r'src="data:image/jpeg;base64,([^"]+)"', html).group(1)
+    back = cv2.imdecode(np.frombuffer(base64.b64decode(data), np.uint8), cv2.IMREAD_COLOR)
+    back = cv2.cvtColor(back, cv2.COLOR_BGR2RGB)
+    assert back.shape == image.shape
+    assert np.abs(back.astype(int) - image).mean() < 3  # RGB order kept, JPEG close

@@ -14,6 +14,7 @@ Example:
 
 from __future__ import annotations
 
+import gc
 import threading
 import time
 from collections.abc import Callable
@@ -196,6 +197,10 @@ class App:
         self.server.on_client_disconnect(self._disconnect)
         if ctx.rerun is not None:
             ctx.rerun.log_dataset(ctx)
+        # Hundreds of thousands of long-lived objects (torch, viser, the dataset) exist by
+        # now; leaving them out of garbage collection keeps a full collection from
+        # landing in the middle of a click.
+        gc.freeze()
 
     @property
     def port(self) -> int:

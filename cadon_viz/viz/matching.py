@@ -49,6 +49,7 @@ def match_one(
     kernel: float,
     alpha: float = 0.6,
     heat_desc: torch.Tensor | None = None,
+    marker_colour: tuple[int, int, int] = (0, 255, 0),
 ) -> MatchResult:
     """Best match, heatmap picture and grasp point of one (target, model) pair.
 
@@ -62,6 +63,7 @@ def match_one(
         alpha: Opacity of the heatmap over the image.
         heat_desc: Optional coarser copy of ``target_desc`` (e.g. every second pixel)
             to draw the heatmap from; it is coloured, then resized to the image.
+        marker_colour: RGB colour of the crosshair at the match.
     """
     import cv2
 
@@ -72,7 +74,7 @@ def match_one(
     colours = heat_colours(distance, kernel)
     if colours.shape[:2] != (height, width):
         colours = cv2.resize(colours, (width, height), interpolation=cv2.INTER_LINEAR)
-    picture = draw_marker(blend(target.rgb, colours, alpha), uv[0], uv[1])
+    picture = draw_marker(blend(target.rgb, colours, alpha), uv[0], uv[1], marker_colour)
     point = None
     if uv[0] >= 0:
         point = infer.pixel_to_world(uv, target.depth, target.K, target.T_world_camera)

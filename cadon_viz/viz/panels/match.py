@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import time
 from collections import deque
+from concurrent.futures import ThreadPoolExecutor
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -22,7 +23,7 @@ from cadon_viz.viz.cache import FrameKey, frame_label
 from cadon_viz.viz.layouts import grid_centres
 from cadon_viz.viz.matching import MatchResult, match_one
 from cadon_viz.viz.panels import Panel
-from cadon_viz.viz.pure import ImagePlane, ray_to_pixel, uv_to_world, wall_pose
+from cadon_viz.viz.pure import ImagePlane, picture_html, ray_to_pixel, uv_to_world, wall_pose
 
 if TYPE_CHECKING:
     import viser
@@ -36,11 +37,17 @@ JPEG_QUALITY = 80
 # every frame of a software-rendered browser.
 MESH_TRIANGLES = 3_000
 MODEL_COLOURS = ((0, 230, 0), (0, 190, 255), (255, 0, 220), (255, 170, 0), (255, 255, 255))
+MODEL_COLOUR_NAMES = ("green", "blue", "magenta", "orange", "white")
 NONE = "(none)"
+_POOL = ThreadPoolExecutor(2, thread_name_prefix="cadon-viz-match")  # shared by all clients
 
 
 def _colour(i: int) -> tuple[int, int, int]:
     return MODEL_COLOURS[i % len(MODEL_COLOURS)]
+
+
+def _colour_name(i: int) -> str:
+    return MODEL_COLOUR_NAMES[i % len(MODEL_COLOUR_NAMES)]
 
 
 class MatchPanel(Panel):
@@ -58,6 +65,7 @@ class MatchPanel(Panel):
             clear = client.gui.add_button("Clear targets")
             self.targets_md = client.gui.add_markdown("")
             self.result_md = client.gui.add_markdown("Click a pixel of the source image.")
+            self._pictures_folder = client.gui.add_folder("Match pictures")
         self.source: FrameKey = keys[0]
         self.targets: list[FrameKey] = [self._default_target(keys)]
         self.source_plane: ImagePlane | None = None
@@ -67,6 +75,7 @@ class MatchPanel(Panel):
         self.latencies_ms: deque[float] = deque(maxlen=10_000)
         self._wall = None
         self._cells: dict[tuple[int, str], tuple[viser.ImageHandle, ImagePlane]] = {}
+        self._pictures: dict[tuple[int, str], tuple[viser.GuiHtmlHandle, str]] = {}
         self._markers: dict[tuple[int, str], viser.SceneNodeHandle] = {}
         self._grasp: dict[tuple[int, str], viser.SceneNodeHandle] = {}
         self._grasp_frames: dict[int, tuple[np.ndarray, float, np.ndarray]] = {}
@@ -93,6 +102,7 @@ class MatchPanel(Panel):
     def set_source(self, key: FrameKey) -> None:
         if key != self.source:
             self.source = key
+            self.source_dropdown.value = frame_label(key)  # a no-op set_source when it fires
             self._rebuild()
 
     def add_target(self, key: FrameKey) -> None:
@@ -113,12 +123,15 @@ class MatchPanel(Panel):
         if self._wall is not None:
             self._wall.remove()  # and every node under it
         self._wall = self.client.scene.add_frame(self.node("wall"), show_axes=False)
+        for picture, _ in self._pictures.values():
+            picture.remove()
         self._cells, self._markers, self._grasp, self._grasp_frames = {}, {}, {}, {}
+        self._pictures = {}
         models = ctx.models
         src = ctx.frames.get(self.source)
         h, w = src.rgb.shape[:2]
         cell_h = CELL * h / w
-        centres = grid_centres(1 + len(self.targets), 2 + len(models), CELL, cell_h, GAP)
+        centres = grid_centres(1 + len(self.targets), 3, CELL, cell_h, GAP)
         x, z = centres[0, 0]
         self.source_plane = ImagePlane(w, h, CELL, wall_pose(x, z))
         image = self.client.scene.add_image(
@@ -128,25 +141,31 @@ class MatchPanel(Panel):
         image.on_click(self._on_source_click)
         self._label("wall/source_label", f"source (click it):\n{src.label}", centres[0, 0], cell_h)
         self._source_marker = self._marker("wall/source_marker", (255, 255, 0), visible=False)
-        for j, m in enumerate(models):
-            self._label(f"wall/model_{j}", m.name, centres[0, 1 + j], cell_h)
+        legend = "\n".join(f"{m.name}: {_colour_name(j)} marker" for j, m in enumerate(models))
+        self._label("wall/legend", f"best matches\n{legend}", centres[0, 1], cell_h)
         for i, key in enumerate(self.targets):
             rec = ctx.frames.get(key)
             th, tw = rec.rgb.shape[:2]
             row = 1 + i
             self._label(f"wall/t{i}_label", f"target {i + 1}:\n{rec.label}", centres[row, 0],
                         cell_h, anchor="top-left", offset=(0.0, -cell_h / 2))
+            # One picture of the target on the wall with every model's marker on it; the
+            # heatmaps go to the control panel (see _show for why).
+            x, z = centres[row, 1]
+            plane = ImagePlane(tw, th, CELL, wall_pose(x, z))
+            handle = self.client.scene.add_image(
+                self.node(f"wall/t{i}/image"), rec.rgb, CELL, CELL * th / tw,
+                format="jpeg", jpeg_quality=JPEG_QUALITY, **_pose_kwargs(plane.T_world_plane),
+            )
             for j, m in enumerate(models):
-                x, z = centres[row, 1 + j]
-                plane = ImagePlane(tw, th, CELL, wall_pose(x, z))
-                handle = self.client.scene.add_image(
-                    self.node(f"wall/t{i}/{m.name}"), rec.rgb, CELL, CELL * th / tw,
-                    format="jpeg", jpeg_quality=JPEG_QUALITY, **_pose_kwargs(plane.T_world_plane),
-                )
                 self._cells[(i, m.name)] = (handle, plane)
+                caption = f"target {i + 1}, {m.name}"
+                with self._pictures_folder:
+                    self._pictures[(i, m.name)] = (self.client.gui.add_html(
+                        picture_html(rec.rgb, caption, JPEG_QUALITY)), caption)
                 self._markers[(i, m.name)] = self._marker(f"wall/t{i}/{m.name}_marker",
                                                           _colour(j), visible=False)
-            self._add_reconstruction(i, key, centres[row, 1 + len(models)], cell_h)
+            self._add_reconstruction(i, key, centres[row, 2], cell_h)
         self.targets_md.content = "Targets: " + (
             ", ".join(f"`{frame_label(k)}`" for k in self.targets) or NONE)
         self.result_md.content = "Click a pixel of the source image."
@@ -202,50 +221,65 @@ class MatchPanel(Panel):
         """
         t0 = time.perf_counter() if t0 is None else t0
         ctx = self.ctx
-        results: list[MatchResult] = []
+        queries = []
         for m in ctx.models:
             src_desc = ctx.descriptors.peek(self.source, m.name)
             if src_desc is None:
                 self.result_md.content = "Descriptors are not ready yet."
                 return []
-            query = infer.descriptor_at(src_desc, pixel)
-            for key in self.targets:
+            queries.append(infer.descriptor_at(src_desc, pixel))
+        jobs = []  # target by target, models side by side
+        for i, key in enumerate(self.targets):
+            for j, (m, query) in enumerate(zip(ctx.models, queries, strict=True)):
                 rec, desc = ctx.frames.peek(key), ctx.descriptors.peek(key, m.name)
-                if rec is None or desc is None:
+                if rec is None or desc is None or (i, m.name) not in self._pictures:
                     continue
-                res = match_one(m.name, query, rec, desc, pixel, m.kernel,
-                                heat_desc=ctx.descriptors.peek_small(key, m.name))
-                results.append(res)
+                jobs.append((i, j, m, query, rec, desc, ctx.descriptors.peek_small(key, m.name)))
+
+        def run(job):
+            i, j, m, query, rec, desc, small = job
+            res = match_one(m.name, query, rec, desc, pixel, m.kernel, heat_desc=small,
+                            marker_colour=_colour(j))
+            return res, picture_html(res.image, self._pictures[(i, m.name)][1], JPEG_QUALITY)
+
+        # torch and OpenCV release the GIL: the pairs are matched side by side
+        done = list(_POOL.map(run, jobs)) if len(jobs) > 1 else [run(job) for job in jobs]
+        results = [res for res, _ in done]
         self.clicks += 1
-        self._show(pixel, results)
+        self._show(pixel, [(job[0], job[2].name, res, html)
+                           for job, (res, html) in zip(jobs, done, strict=True)])
         self.latencies_ms.append((time.perf_counter() - t0) * 1000.0)
         self.last_results, self.last_pixel = results, pixel
         if ctx.rerun is not None:
             ctx.rerun.log_matches(self.source, pixel, self.targets, results)
         return results
 
-    def _show(self, pixel: tuple[int, int], results: list[MatchResult]) -> None:
-        by_key = {(r.target, r.model): r for r in results}
+    def _show(self, pixel: tuple[int, int],
+              shown: list[tuple[int, str, MatchResult, str]]) -> None:
+        """Shows ``(target index, model, result, picture html)`` of one click."""
         lines = [f"**Click {self.clicks}**: source pixel `({pixel[0]}, {pixel[1]})`", ""]
+        # Two batches. The browser applies a batch that touches only the GUI (the match
+        # pictures and the text) as soon as it arrives; one that also moves 3D nodes
+        # waits for the next frame of the 3D view, a long wait in a software-rendered
+        # browser. So the pictures go first, on their own.
+        with self.client.atomic():
+            for i, model, res, html in shown:
+                self._pictures[(i, model)][0].content = html
+                p = res.point_world
+                where = "no depth" if p is None else "({:.3f}, {:.3f}, {:.3f}) m".format(*p)
+                lines.append(f"- t{i + 1} **{model}**: match `({res.uv[0]}, {res.uv[1]})` "
+                             f"d={res.distance:.3f}, 3D {where}")
+            self.result_md.content = "\n".join(lines)
+        self.client.flush()
         with self.client.atomic():
             self._source_marker.position = tuple(uv_to_world(self.source_plane, *pixel, 0.01))
             self._source_marker.visible = True
-            for i, key in enumerate(self.targets):
-                for m in self.ctx.models:
-                    res = by_key.get((frame_label(key), m.name))
-                    if res is None or (i, m.name) not in self._cells:
-                        continue
-                    handle, plane = self._cells[(i, m.name)]
-                    handle.image = res.image
-                    marker = self._markers[(i, m.name)]
-                    marker.position = tuple(uv_to_world(plane, res.uv[0], res.uv[1], 0.01))
-                    marker.visible = True
-                    self._place_grasp(i, m.name, res.point_world)
-                    p = res.point_world
-                    where = "no depth" if p is None else "({:.3f}, {:.3f}, {:.3f}) m".format(*p)
-                    lines.append(f"- t{i + 1} **{m.name}**: match `({res.uv[0]}, {res.uv[1]})` "
-                                 f"d={res.distance:.3f}, 3D {where}")
-            self.result_md.content = "\n".join(lines)
+            for i, model, res, _ in shown:
+                _, plane = self._cells[(i, model)]
+                marker = self._markers[(i, model)]
+                marker.position = tuple(uv_to_world(plane, res.uv[0], res.uv[1], 0.01))
+                marker.visible = True
+                self._place_grasp(i, model, res.point_world)
         self.client.flush()
 
     def _place_grasp(self, i: int, model: str, point: np.ndarray | None) -> None:
@@ -262,7 +296,7 @@ class MatchPanel(Panel):
 
     def on_show(self) -> None:
         rows = 1 + len(self.targets)
-        cols = 2 + len(self.ctx.models)
+        cols = 3
         cell_h = CELL * 0.75 if self.source_plane is None else self.source_plane.render_height
         width = cols * (CELL + GAP) - GAP
         height = rows * (cell_h + GAP) + 0.2
