@@ -106,11 +106,11 @@ def test_canvas_click_puts_marker_on_known_answer(app, browser):
         _, plane = match._cells[(0, "position")]
         marker = match._markers[(0, "position")]
         assert np.allclose(marker.position, uv_to_world(plane, pu, pv, 0.01), atol=1e-6)
-        # Colour model: the target pixel of nearest colour.
+        # Colour model: a target pixel of nearest colour (flat colours tie: any of them).
         tgt = app.ctx.frames.get(match.targets[0])
         d = np.linalg.norm(tgt.rgb / 255.0 - src.rgb[pv, pu] / 255.0, axis=-1)
-        row, col = np.unravel_index(np.argmin(d), d.shape)
-        assert by_model["colour"].uv == (col, row)
+        col, row = by_model["colour"].uv
+        assert d[row, col] == pytest.approx(d.min(), abs=1e-6)
         wait_text(page, f"colour: match ({col}, {row})")
         assert by_model["position"].point_world is not None
         # The panel's match picture is the heatmap with the marker, not the plain target.

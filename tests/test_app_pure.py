@@ -196,3 +196,22 @@ def test_picture_html_holds_the_picture_and_an_escaped_caption():
     back = cv2.cvtColor(back, cv2.COLOR_BGR2RGB)
     assert back.shape == image.shape
     assert np.abs(back.astype(int) - image).mean() < 3  # RGB order kept, JPEG close
+
+
+def test_pixel_index_finds_the_scans_best_match():
+    from cadon_viz.model import infer
+    from cadon_viz.viz.cache import pixel_index
+    from cadon_viz.viz.matching import nearest_pixel
+
+    gen = torch.Generator().manual_seed(0)
+    for dim in (3, 16):
+        desc = torch.randn(dim, 24, 32, generator=gen)
+        index = pixel_index(desc)
+        for _ in range(20):
+            query = torch.randn(dim, generator=gen)
+            uv, dist = nearest_pixel(index, query, 32)
+            want_uv, want_dist = infer.best_match(query, desc)
+            assert uv == want_uv  # continuous random descriptors: no ties
+            assert dist == pytest.approx(want_dist, rel=1e-5)
+        # a pixel's own descriptor finds that pixel
+        assert nearest_pixel(index, desc[:, 5, 7], 32) == ((7, 5), 0.0)

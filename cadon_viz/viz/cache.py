@@ -111,10 +111,12 @@ class DescriptorCache:
     uses only ``peek`` and ``peek_small``).
     """
 
-    def __init__(self, frames: FrameCache, models: list[NamedModel], capacity: int = 96):
+    def __init__(self, frames: FrameCache, models: list[NamedModel], capacity: int = 96,
+                 index_capacity: int = 16):
         self.frames = frames
         self.models = {m.name: m for m in models}
         self._lru = _LRU(capacity)
+        self._indices = _LRU(index_capacity)  # about 8 (D + 1) bytes a pixel each
         self.computed = 0  # network runs so far, for tests
 
     def get(self, key: FrameKey, model: str) -> torch.Tensor:
@@ -136,8 +138,27 @@ class DescriptorCache:
         value = self._lru.peek((key, model))
         return None if value is None else value[1]
 
+    def peek_index(self, key: FrameKey, model: str):
+        """The nearest-neighbour index of the descriptors (see :meth:`warm`), or None."""
+        return self._indices.peek((key, model))
+
     def warm(self, keys: list[FrameKey]) -> None:
-        """Computes every model's descriptors for these frames (selection time, not click)."""
+        """Computes every model's descriptors for these frames and a nearest-neighbour index
+        over their pixels (selection time, not click)."""
         for key in keys:
             for name in self.models:
-                self.get(key, name)
+                desc = self.get(key, name)
+                self._indices.get_or_compute((key, name), lambda d=desc: pixel_index(d))
+
+
+def pixel_index(descriptors: torch.Tensor):
+    """A k-d tree over the pixels of a ``(D, H, W)`` descriptor image.
+
+    An exact nearest-neighbour query takes tens of microseconds where a scan of every
+    pixel takes a millisecond or more (:func:`cadon_viz.viz.matching.nearest_pixel`).
+    """
+    from scipy.spatial import cKDTree
+
+    d = descriptors.shape[0]
+    points = descriptors.detach().to("cpu", torch.float32).reshape(d, -1).T.numpy()
+    return cKDTree(points, balanced_tree=False, compact_nodes=False)

@@ -50,6 +50,7 @@ def match_one(
     alpha: float = 0.6,
     heat_desc: torch.Tensor | None = None,
     marker_colour: tuple[int, int, int] = (0, 255, 0),
+    index=None,
 ) -> MatchResult:
     """Best match, heatmap picture and grasp point of one (target, model) pair.
 
@@ -64,10 +65,16 @@ def match_one(
         heat_desc: Optional coarser copy of ``target_desc`` (e.g. every second pixel)
             to draw the heatmap from; it is coloured, then resized to the image.
         marker_colour: RGB colour of the crosshair at the match.
+        index: Optional :func:`cadon_viz.viz.cache.pixel_index` of ``target_desc`` for
+            the best match (exact; among equally near pixels it may pick another one
+            than a scan would).
     """
     import cv2
 
-    uv, dist = infer.best_match(query, target_desc)
+    if index is None:
+        uv, dist = infer.best_match(query, target_desc)
+    else:
+        uv, dist = nearest_pixel(index, query, target_desc.shape[2])
     coarse = target_desc if heat_desc is None else heat_desc
     distance = infer.distance_image(query, coarse).numpy()
     height, width = target.rgb.shape[:2]
@@ -80,3 +87,10 @@ def match_one(
         point = infer.pixel_to_world(uv, target.depth, target.K, target.T_world_camera)
     return MatchResult(model, target.label, source_uv, (int(uv[0]), int(uv[1])), float(dist),
                        point, picture)
+
+
+def nearest_pixel(index, query: torch.Tensor, width: int) -> tuple[tuple[int, int], float]:
+    """``((u, v), distance)`` of the pixel nearest ``query`` in a pixel index."""
+    q = query.detach().to("cpu", torch.float64).numpy()
+    dist, flat = index.query(q, k=1)
+    return (int(flat) % width, int(flat) // width), float(dist)

@@ -234,12 +234,13 @@ class MatchPanel(Panel):
                 rec, desc = ctx.frames.peek(key), ctx.descriptors.peek(key, m.name)
                 if rec is None or desc is None or (i, m.name) not in self._pictures:
                     continue
-                jobs.append((i, j, m, query, rec, desc, ctx.descriptors.peek_small(key, m.name)))
+                jobs.append((i, j, m, query, rec, desc, ctx.descriptors.peek_small(key, m.name),
+                             ctx.descriptors.peek_index(key, m.name)))
 
         def run(job):
-            i, j, m, query, rec, desc, small = job
+            i, j, m, query, rec, desc, small, index = job
             res = match_one(m.name, query, rec, desc, pixel, m.kernel, heat_desc=small,
-                            marker_colour=_colour(j))
+                            marker_colour=_colour(j), index=index)
             return res, picture_html(res.image, self._pictures[(i, m.name)][1], JPEG_QUALITY)
 
         # torch and OpenCV release the GIL: the pairs are matched side by side
