@@ -20,7 +20,7 @@ Targets: server p95 <= 30 ms, browser p95 <= 150 ms on 2 cores. The last stdout
 line is one JSON object.
 
 Usage:
-    .venv/bin/python bench/click_latency.py [--clicks 60]
+    .venv/bin/python bench/click_latency.py [--clicks 120]
 """
 
 from __future__ import annotations
@@ -78,7 +78,8 @@ def _models():
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--clicks", type=int, default=60)
+    parser.add_argument("--clicks", type=int, default=120,
+                        help="timed clicks (a p95 of 120 rests on its 6 slowest)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (as serve)")
     args = parser.parse_args()
     import torch
