@@ -1,5 +1,6 @@
-"""Worker processes that compute ground truth and write frame files while the next
-frame renders.
+"""Worker processes beside the render loop: one computes ground truth and writes the
+frame files while the next frame renders; one runs the viewpoints' inverse kinematics
+ahead of it (its own copy of the rig gives the same poses).
 
 Why processes, and why this hand-over:
 
@@ -237,17 +238,10 @@ def _serve(conn) -> None:
     """A worker's loop: frames in, ``(ok, keypoints or exception)`` out; None stops it."""
     import cadon_viz.data.writer  # noqa: F401 - imported before the first frame
 
-    if hasattr(os, "SCHED_IDLE"):
-        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+    _idle_priority()
     slots: dict[int, mmap.mmap] = {}
     conn.send((True, None))
-    while True:
-        try:
-            message = conn.recv()
-        except EOFError:
-            return
-        if message is None:
-            return
+    for message in _messages(conn):
         if message[0] == "slot":
             _, slot, nbytes = message
             fd = reduction.recv_handle(conn)
@@ -317,18 +311,28 @@ class _ViewFinder:
 def _serve_views(conn, config: WorldConfig) -> None:
     from cadon_viz.sim.world import World
 
-    if hasattr(os, "SCHED_IDLE"):
-        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+    _idle_priority()
     with World(config, renderer="none") as world:
         conn.send(("ready",))
-        while True:
-            try:
-                message = conn.recv()
-            except EOFError:
-                return
-            if message is None:
-                return
-            request, candidates, frames = message
+        for request, candidates, frames in _messages(conn):
             for T, q in _reach_inline(world, candidates, frames):
                 conn.send((request, T, q))
             conn.send((request,))
+
+
+def _idle_priority() -> None:
+    """Runs this process only on cores nothing else wants (Linux)."""
+    if hasattr(os, "SCHED_IDLE"):
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+
+
+def _messages(conn):
+    """A worker's requests, until the render loop sends None or goes away."""
+    while True:
+        try:
+            message = conn.recv()
+        except EOFError:
+            return
+        if message is None:
+            return
+        yield message
