@@ -10,8 +10,9 @@ Measures:
         updated target images, markers and text handed to the websocket (flushed).
     browser: in the page's own clock, from the pointer going down on the source
         image to the first animation frame after every updated match picture (one
-        per target and model, in the control panel) has loaded, i.e. the frame that
-        paints them.
+        per target and model, in the control panel: the target with the heatmap
+        stretched over it and a crosshair) has loaded both its layers, i.e. the frame
+        that paints them.
     browser_text: the same start to the click's result text appearing in the page
         (it travels in the same message batch as the pictures, and shows sooner).
     The markers on the 3D wall follow in a second batch and are not timed here.
@@ -37,19 +38,17 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 
-# Page hooks: the pointer-down time, the load (decoded, ready to paint) of every
-# full-size match picture, and the first animation frame after enough of them.
+# Page hooks: the pointer-down time, the load (decoded, ready to paint) of both layers
+# of every match picture (target and heatmap), and the first animation frame after them.
 _PAGE_HOOKS = """
-window.__lat = {down: 0, loads: [], frames: [], text: {}, w: 0, h: 0};
+window.__lat = {down: 0, loads: [], frames: [], text: {}};
 const L = window.__lat;
 document.addEventListener('pointerdown', () => {
   L.down = performance.now(); L.loads = []; L.frames = [];
 }, true);
 document.addEventListener('load', (e) => {  // load does not bubble: caught on the way down
   const img = e.target;
-  if (img.tagName === 'IMG' && img.naturalWidth === L.w && img.naturalHeight === L.h) {
-    L.loads.push(performance.now());
-  }
+  if (img.tagName === 'IMG' && img.dataset.match) L.loads.push(performance.now());
 }, true);
 function tick(now) {
   if (L.down > 0) L.frames.push(performance.now());
@@ -122,7 +121,6 @@ def main() -> None:
                 cam = session.client.camera
                 time.sleep(2.0)
                 match = session.match
-                page.evaluate("() => Object.assign(window.__lat, {w: 640, h: 480})")
                 shown: dict = {}
                 rng = np.random.default_rng(0)
                 browser_ms, text_ms = [], []
@@ -134,10 +132,12 @@ def main() -> None:
                     page.mouse.click(x, y)
                     page.wait_for_function("t => document.body.innerText.includes(t)",
                                            arg=f"Click {n}:", timeout=30_000, polling=5)
-                    # Target pictures that differ from the last click's; an unchanged one
-                    # (the same background colour clicked twice) is not sent again.
-                    now = {(r.target, r.model): r.image for r in match.last_results}
-                    need = sum(not np.array_equal(img, shown.get(k)) for k, img in now.items())
+                    # Match pictures that differ from the last click's (two layers each
+                    # load); an unchanged one is not sent again.
+                    now = {(r.target, r.model): (r.uv, r.heat) for r in match.last_results}
+                    need = 2 * sum(k not in shown or shown[k][0] != uv
+                                   or not np.array_equal(shown[k][1], heat)
+                                   for k, (uv, heat) in now.items())
                     shown = now
                     page.wait_for_function(
                         "n => window.__lat.loads.length >= n && window.__lat.frames.length > 0"

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 
+import cv2
 import numpy as np
 import pytest
 from test_app_support import (
@@ -64,14 +65,9 @@ def _not_blank(png: bytes) -> bool:
     return float(left.std()) > 10 and len(colours) > 20
 
 
-def _data_url_image(src: str) -> np.ndarray:
-    import base64
-
-    import cv2
-
-    assert src.startswith("data:image/jpeg;base64,")
-    data = np.frombuffer(base64.b64decode(src.split(",", 1)[1]), np.uint8)
-    return cv2.cvtColor(cv2.imdecode(data, cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+def _png(png: bytes) -> np.ndarray:
+    return cv2.cvtColor(cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR),
+                        cv2.COLOR_BGR2RGB)
 
 
 def test_page_loads_and_scene_renders(app, browser):
@@ -113,12 +109,17 @@ def test_canvas_click_puts_marker_on_known_answer(app, browser):
         assert d[row, col] == pytest.approx(d.min(), abs=1e-6)
         wait_text(page, f"colour: match ({col}, {row})")
         assert by_model["position"].point_world is not None
-        # The panel's match picture is the heatmap with the marker, not the plain target.
-        src_attr = page.locator('img[alt="target 1, position"]').get_attribute("src")
-        shown = _data_url_image(src_attr)
-        assert shown.shape == tgt.rgb.shape
-        assert np.abs(shown.astype(int) - by_model["position"].image).mean() < 6
-        assert np.abs(shown.astype(int) - tgt.rgb).mean() > 20
+        # The panel's match picture, as the browser draws it, is the heatmap blended over
+        # the target with the marker (the server's own composition), not the plain target.
+        figure = page.locator('figure:has(img[alt="target 1, position"])').locator("div")
+        page.wait_for_function(
+            "() => [...document.querySelectorAll('img[data-match]')].every(i => i.complete)")
+        shot = _png(figure.screenshot())
+        size = (shot.shape[1], shot.shape[0])
+        want = cv2.resize(by_model["position"].image, size, interpolation=cv2.INTER_AREA)
+        plain = cv2.resize(tgt.rgb, size, interpolation=cv2.INTER_AREA)
+        assert np.abs(shot.astype(int) - want).mean() < 12
+        assert np.abs(shot.astype(int) - plain).mean() > 20
         assert app.ctx.descriptors.computed == computed  # the click never ran a model
     finally:
         page.close()

@@ -141,6 +141,7 @@ def test_match_one_with_known_answer_models():
     assert res.uv == (11, 7) and res.distance == pytest.approx(0.0)
     assert np.allclose(res.point_world, [(11 - 19.5) / 50, (7 - 14.5) / 50, 1.0])
     assert res.image.shape == rgb.shape and res.image.dtype == np.uint8
+    assert res.heat.shape == rgb.shape and res.heat.dtype == np.uint8  # no heat_desc given
     # Colour model: the match is the pixel of nearest colour.
     src = rng.integers(0, 255, (30, 40, 3), dtype=np.uint8)
     query = ColourModel().describe(src[None])[0][:, 3, 5]
@@ -180,7 +181,7 @@ def test_graph_node_labels(tmp_path):
     assert len(node_labels(graph, ctx, "class")) == 4
 
 
-def test_picture_html_holds_the_picture_and_an_escaped_caption():
+def test_picture_html_layers_target_heatmap_and_marker():
     import base64
     import re
 
@@ -188,14 +189,24 @@ def test_picture_html_holds_the_picture_and_an_escaped_caption():
 
     rows, cols = np.mgrid[0:48, 0:64]
     image = np.stack([cols * 4, rows * 5, np.full_like(rows, 30)], -1).astype(np.uint8)
-    html = pure.picture_html(image, "t1 <don> & co", quality=95)
-    assert "t1 &lt;don&gt; &amp; co" in html and "<don>" not in html
-    assert 'width="64" height="48"' in html
-    data = re.search(r'src="data:image/jpeg;base64,([^"]+)"', html).group(1)
-    back = cv2.imdecode(np.frombuffer(base64.b64decode(data), np.uint8), cv2.IMREAD_COLOR)
-    back = cv2.cvtColor(back, cv2.COLOR_BGR2RGB)
-    assert back.shape == image.shape
-    assert np.abs(back.astype(int) - image).mean() < 3  # RGB order kept, JPEG close
+    heat = np.full((24, 32, 3), (200, 10, 10), np.uint8)
+    base = pure.jpeg_base64(image, quality=95)
+    plain = pure.picture_html("t1 <don> & co", base, (64, 48))
+    assert "t1 &lt;don&gt; &amp; co" in plain and "<don>" not in plain
+    assert 'width="64" height="48"' in plain and "heat" not in plain and "<svg" not in plain
+
+    def decode(data: str) -> np.ndarray:
+        back = cv2.imdecode(np.frombuffer(base64.b64decode(data), np.uint8), cv2.IMREAD_COLOR)
+        return cv2.cvtColor(back, cv2.COLOR_BGR2RGB)
+
+    html = pure.picture_html("c", base, (64, 48), pure.jpeg_base64(heat), 0.6, (10, 20),
+                             (0, 190, 255))
+    layers = re.findall(r'data-match="(\w+)"[^>]*src="data:image/jpeg;base64,([^"]+)"', html)
+    assert [name for name, _ in layers] == ["base", "heat"]
+    assert np.abs(decode(layers[0][1]).astype(int) - image).mean() < 3  # RGB order kept
+    assert np.abs(decode(layers[1][1]).astype(int) - heat).mean() < 3
+    assert "opacity:0.600" in html and 'stroke="rgb(0,190,255)"' in html
+    assert 'x1="10.5" y1="17.0" x2="10.5" y2="24.0"' in html  # vertical bar through (10, 20)
 
 
 def test_pixel_index_finds_the_scans_best_match():

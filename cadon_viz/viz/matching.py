@@ -7,6 +7,7 @@ The maths (best match, distances, 3D point) is the model stage's
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import torch
@@ -16,7 +17,7 @@ from cadon_viz.viz.cache import FrameRecord
 from cadon_viz.viz.pure import blend, draw_marker, heat_colours
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class MatchResult:
     """The best match of a source pixel in one target image, for one model.
 
@@ -28,7 +29,11 @@ class MatchResult:
         distance: Descriptor distance of the match.
         point_world: The match's 3D point from the target's depth and pose
             (the grasp point), None where the target has no depth there.
-        image: ``uint8 (H, W, 3)`` heatmap over the target with a marker at the match.
+        heat: ``uint8 (h, w, 3)`` colours of ``exp(-d / kernel)`` at the heatmap's
+            resolution (the app's browser stretches and blends it over the target).
+        base: The target's ``uint8 (H, W, 3)`` image (not a copy).
+        alpha: Opacity of the heatmap over the target.
+        marker_colour: RGB colour of the crosshair at the match.
     """
 
     model: str
@@ -37,7 +42,23 @@ class MatchResult:
     uv: tuple[int, int]
     distance: float
     point_world: np.ndarray | None
-    image: np.ndarray
+    heat: np.ndarray
+    base: np.ndarray
+    alpha: float = 0.6
+    marker_colour: tuple[int, int, int] = (0, 255, 0)
+
+    @cached_property
+    def image(self) -> np.ndarray:
+        """``uint8 (H, W, 3)``: the heatmap blended over the target, with a crosshair at
+        the match (made on first use: Rerun, tests)."""
+        import cv2
+
+        height, width = self.base.shape[:2]
+        colours = self.heat
+        if colours.shape[:2] != (height, width):
+            colours = cv2.resize(colours, (width, height), interpolation=cv2.INTER_LINEAR)
+        return draw_marker(blend(self.base, colours, self.alpha), self.uv[0], self.uv[1],
+                           self.marker_colour)
 
 
 def match_one(
@@ -52,7 +73,7 @@ def match_one(
     marker_colour: tuple[int, int, int] = (0, 255, 0),
     index=None,
 ) -> MatchResult:
-    """Best match, heatmap picture and grasp point of one (target, model) pair.
+    """Best match, heatmap colours and grasp point of one (target, model) pair.
 
     Args:
         model: Model name, carried into the result.
@@ -63,30 +84,23 @@ def match_one(
         kernel: Heatmap kernel ``exp(-d / kernel)``.
         alpha: Opacity of the heatmap over the image.
         heat_desc: Optional coarser copy of ``target_desc`` (e.g. every second pixel)
-            to draw the heatmap from; it is coloured, then resized to the image.
+            to colour the heatmap from.
         marker_colour: RGB colour of the crosshair at the match.
         index: Optional :func:`cadon_viz.viz.cache.pixel_index` of ``target_desc`` for
             the best match (exact; among equally near pixels it may pick another one
             than a scan would).
     """
-    import cv2
-
     if index is None:
         uv, dist = infer.best_match(query, target_desc)
     else:
         uv, dist = nearest_pixel(index, query, target_desc.shape[2])
     coarse = target_desc if heat_desc is None else heat_desc
-    distance = infer.distance_image(query, coarse).numpy()
-    height, width = target.rgb.shape[:2]
-    colours = heat_colours(distance, kernel)
-    if colours.shape[:2] != (height, width):
-        colours = cv2.resize(colours, (width, height), interpolation=cv2.INTER_LINEAR)
-    picture = draw_marker(blend(target.rgb, colours, alpha), uv[0], uv[1], marker_colour)
+    heat = heat_colours(infer.distance_image(query, coarse).numpy(), kernel)
     point = None
     if uv[0] >= 0:
         point = infer.pixel_to_world(uv, target.depth, target.K, target.T_world_camera)
     return MatchResult(model, target.label, source_uv, (int(uv[0]), int(uv[1])), float(dist),
-                       point, picture)
+                       point, heat, target.rgb, float(alpha), tuple(marker_colour))
 
 
 def nearest_pixel(index, query: torch.Tensor, width: int) -> tuple[tuple[int, int], float]:

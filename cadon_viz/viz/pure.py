@@ -238,14 +238,9 @@ def fit_view(
     return float(d), float(visible * (1 - free) / 2)
 
 
-def picture_html(image: np.ndarray, caption: str, quality: int = 80) -> str:
-    """An RGB picture as one HTML ``<figure>`` with the JPEG inline (a data URL).
-
-    The browser shows new HTML in a single update, where viser's GUI image needs a
-    second render to make its blob URL: one software-rendered frame less per click.
-    """
+def jpeg_base64(image: np.ndarray, quality: int = 80) -> str:
+    """An RGB ``uint8`` image as base64 JPEG text (for a data URL)."""
     import base64
-    import html
 
     import cv2
 
@@ -253,9 +248,49 @@ def picture_html(image: np.ndarray, caption: str, quality: int = 80) -> str:
                             [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
     if not ok:
         raise ValueError("could not encode the picture as JPEG")
-    data = base64.b64encode(jpeg.tobytes()).decode("ascii")
-    h, w = image.shape[:2]
-    return (f'<figure style="margin:0 0 0.5em 0"><figcaption style="font-size:0.85em">'
-            f'{html.escape(caption)}</figcaption><img alt="{html.escape(caption)}" '
-            f'width="{w}" height="{h}" style="width:100%;height:auto;display:block" '
-            f'src="data:image/jpeg;base64,{data}"></figure>')
+    return base64.b64encode(jpeg.tobytes()).decode("ascii")
+
+
+def picture_html(caption: str, base_jpeg: str, size: tuple[int, int],
+                 heat_jpeg: str | None = None, alpha: float = 0.6,
+                 marker: tuple[int, int] | None = None,
+                 colour: tuple[int, int, int] = (0, 255, 0)) -> str:
+    """One match picture as an HTML ``<figure>``: the target, optionally the heatmap
+    stretched over it at opacity ``alpha`` and a crosshair at ``marker``.
+
+    The browser does the blending and the scaling, so a click only has to send the
+    small heatmap (the target's JPEG text is made once, when it is selected).
+    New HTML also shows in a single update, where viser's GUI image needs a second
+    render to make its blob URL: one software-rendered frame less per click.
+
+    Args:
+        caption: Text above the picture (escaped).
+        base_jpeg: :func:`jpeg_base64` of the target.
+        size: ``(width, height)`` of the target in pixels.
+        heat_jpeg: :func:`jpeg_base64` of the heatmap colours, any resolution.
+        alpha: Heatmap opacity (the same blend as :func:`blend`).
+        marker: Pixel ``(u, v)`` of the match.
+        colour: Crosshair colour.
+    """
+    import html
+
+    w, h = size
+    text = html.escape(caption)
+    layers = [f'<img data-match="base" alt="{text}" width="{w}" height="{h}" '
+              f'style="width:100%;height:auto;display:block" '
+              f'src="data:image/jpeg;base64,{base_jpeg}">']
+    fill = "position:absolute;left:0;top:0;width:100%;height:100%"
+    if heat_jpeg is not None:
+        layers.append(f'<img data-match="heat" alt="" style="{fill};opacity:{alpha:.3f}" '
+                      f'src="data:image/jpeg;base64,{heat_jpeg}">')
+    if marker is not None:
+        u, v = marker[0] + 0.5, marker[1] + 0.5  # pixel centres
+        r = max(7, w // 40) / 2
+        stroke = "rgb({},{},{})".format(*colour)
+        layers.append(
+            f'<svg viewBox="0 0 {w} {h}" preserveAspectRatio="none" style="{fill}">'
+            f'<g stroke="{stroke}" stroke-width="2"><line x1="{u - r:.1f}" y1="{v:.1f}" '
+            f'x2="{u + r:.1f}" y2="{v:.1f}"/><line x1="{u:.1f}" y1="{v - r:.1f}" '
+            f'x2="{u:.1f}" y2="{v + r:.1f}"/></g></svg>')
+    return (f'<figure style="margin:0 0 0.5em 0"><figcaption style="font-size:0.85em">{text}'
+            f'</figcaption><div style="position:relative">{"".join(layers)}</div></figure>')

@@ -14,6 +14,7 @@ from __future__ import annotations
 import time
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -23,7 +24,14 @@ from cadon_viz.viz.cache import FrameKey, frame_label
 from cadon_viz.viz.layouts import grid_centres
 from cadon_viz.viz.matching import MatchResult, match_one
 from cadon_viz.viz.panels import Panel
-from cadon_viz.viz.pure import ImagePlane, picture_html, ray_to_pixel, uv_to_world, wall_pose
+from cadon_viz.viz.pure import (
+    ImagePlane,
+    jpeg_base64,
+    picture_html,
+    ray_to_pixel,
+    uv_to_world,
+    wall_pose,
+)
 
 if TYPE_CHECKING:
     import viser
@@ -40,6 +48,16 @@ MODEL_COLOURS = ((0, 230, 0), (0, 190, 255), (255, 0, 220), (255, 170, 0), (255,
 MODEL_COLOUR_NAMES = ("green", "blue", "magenta", "orange", "white")
 NONE = "(none)"
 _POOL = ThreadPoolExecutor(2, thread_name_prefix="cadon-viz-match")  # shared by all clients
+
+
+@dataclass(frozen=True)
+class _Picture:
+    """One match picture in the control panel and what every click reuses."""
+
+    handle: viser.GuiHtmlHandle
+    caption: str
+    base_jpeg: str
+    size: tuple[int, int]
 
 
 def _colour(i: int) -> tuple[int, int, int]:
@@ -75,7 +93,7 @@ class MatchPanel(Panel):
         self.latencies_ms: deque[float] = deque(maxlen=10_000)
         self._wall = None
         self._cells: dict[tuple[int, str], tuple[viser.ImageHandle, ImagePlane]] = {}
-        self._pictures: dict[tuple[int, str], tuple[viser.GuiHtmlHandle, str]] = {}
+        self._pictures: dict[tuple[int, str], _Picture] = {}
         self._markers: dict[tuple[int, str], viser.SceneNodeHandle] = {}
         self._grasp: dict[tuple[int, str], viser.SceneNodeHandle] = {}
         self._grasp_frames: dict[int, tuple[np.ndarray, float, np.ndarray]] = {}
@@ -123,8 +141,8 @@ class MatchPanel(Panel):
         if self._wall is not None:
             self._wall.remove()  # and every node under it
         self._wall = self.client.scene.add_frame(self.node("wall"), show_axes=False)
-        for picture, _ in self._pictures.values():
-            picture.remove()
+        for picture in self._pictures.values():
+            picture.handle.remove()
         self._cells, self._markers, self._grasp, self._grasp_frames = {}, {}, {}, {}
         self._pictures = {}
         models = ctx.models
@@ -157,12 +175,13 @@ class MatchPanel(Panel):
                 self.node(f"wall/t{i}/image"), rec.rgb, CELL, CELL * th / tw,
                 format="jpeg", jpeg_quality=JPEG_QUALITY, **_pose_kwargs(plane.T_world_plane),
             )
+            base = jpeg_base64(rec.rgb, JPEG_QUALITY)  # once; every click reuses it
             for j, m in enumerate(models):
                 self._cells[(i, m.name)] = (handle, plane)
                 caption = f"target {i + 1}, {m.name}"
                 with self._pictures_folder:
-                    self._pictures[(i, m.name)] = (self.client.gui.add_html(
-                        picture_html(rec.rgb, caption, JPEG_QUALITY)), caption)
+                    picture = self.client.gui.add_html(picture_html(caption, base, (tw, th)))
+                self._pictures[(i, m.name)] = _Picture(picture, caption, base, (tw, th))
                 self._markers[(i, m.name)] = self._marker(f"wall/t{i}/{m.name}_marker",
                                                           _colour(j), visible=False)
             self._add_reconstruction(i, key, centres[row, 2], cell_h)
@@ -241,7 +260,10 @@ class MatchPanel(Panel):
             i, j, m, query, rec, desc, small, index = job
             res = match_one(m.name, query, rec, desc, pixel, m.kernel, heat_desc=small,
                             marker_colour=_colour(j), index=index)
-            return res, picture_html(res.image, self._pictures[(i, m.name)][1], JPEG_QUALITY)
+            pic = self._pictures[(i, m.name)]
+            return res, picture_html(pic.caption, pic.base_jpeg, pic.size,
+                                     jpeg_base64(res.heat, JPEG_QUALITY), res.alpha, res.uv,
+                                     res.marker_colour)
 
         # torch and OpenCV release the GIL: the pairs are matched side by side
         done = list(_POOL.map(run, jobs)) if len(jobs) > 1 else [run(job) for job in jobs]
@@ -265,7 +287,7 @@ class MatchPanel(Panel):
         # browser. So the pictures go first, on their own.
         with self.client.atomic():
             for i, model, res, html in shown:
-                self._pictures[(i, model)][0].content = html
+                self._pictures[(i, model)].handle.content = html
                 p = res.point_world
                 where = "no depth" if p is None else "({:.3f}, {:.3f}, {:.3f}) m".format(*p)
                 lines.append(f"- t{i + 1} **{model}**: match `({res.uv[0]}, {res.uv[1]})` "
