@@ -172,3 +172,13 @@ def test_canonical_written_encoded_or_as_floats_reads_back_the_same(tmp_path):
     np.testing.assert_allclose(back[on], np.clip(coords[on], -1, 1), atol=4e-5)
     with pytest.raises(ValueError, match=r"\(H, W, 3\)"):
         layout.write_canonical(tmp_path / "c.png", coords[..., 0])
+
+
+def test_dataset_error_survives_pickling():
+    import pickle
+
+    from cadon_viz.data.errors import DatasetError
+
+    err = pickle.loads(pickle.dumps(DatasetError("scene/x.png", "file is missing")))
+    assert isinstance(err, DatasetError) and str(err) == "scene/x.png: file is missing"
+    assert err.reason == "file is missing" and err.problems[0].reason == "file is missing"

@@ -82,13 +82,34 @@ def test_a_failed_or_cancelled_frame_leaves_later_frames_intact(tmp_path):
     assert layout.rgb_path(tmp_path / "s", 3).is_file()
 
 
-def test_a_dead_worker_is_reported(tmp_path):
+def test_a_cancelled_oldest_frame_with_every_slot_taken(tmp_path):
+    truth = _truth()
     with FrameWorkers(1) as workers:
+        futures = [workers.submit(_frame(tmp_path / "s", i, i), truth) for i in range(SLOTS)]
+        assert futures[0].cancel()
+        more = [workers.submit(_frame(tmp_path / "s", SLOTS + i, i), truth) for i in range(2)]
+        assert all(f.result()[1]["centre"][3] for f in futures[1:] + more)
+
+
+def test_a_dead_worker_fails_every_waiting_frame_and_takes_no_more(tmp_path):
+    truth = _truth()
+    with FrameWorkers(1) as workers:
+        first = workers.submit(_frame(tmp_path / "s", 0, 0), truth)
+        first.result()
         process = workers._workers[0]._process
         os.kill(process.pid, signal.SIGKILL)
         process.join()
-        with pytest.raises(RuntimeError, match=r"worker process stopped \(exit code -9\)"):
-            workers.submit(_frame(tmp_path / "s", 0, 0), _truth()).result()
+        stop = r"worker process stopped \(exit code -9\)"
+        waiting = []
+        with pytest.raises(RuntimeError, match=stop):  # at the latest when a reply is due
+            for i in range(1, 2 * SLOTS):
+                waiting.append(workers.submit(_frame(tmp_path / "s", i, i), truth))
+            waiting[-1].result()
+        for future in waiting:
+            with pytest.raises(RuntimeError, match=stop):
+                future.result()
+        with pytest.raises(RuntimeError, match=stop):
+            workers.submit(_frame(tmp_path / "s", 9, 9), truth)
 
 
 def test_view_finder_gives_the_inline_poses_even_after_a_scene_stopped_early():

@@ -35,3 +35,6 @@ class DatasetError(Exception):
         self.reason = reason
         self.problems = problems if problems is not None else [Problem(self.path, reason)]
         super().__init__(f"{self.path}: {reason}")
+
+    def __reduce__(self):  # picklable, e.g. back from a worker process
+        return (type(self), (self.path, self.reason, self.problems))

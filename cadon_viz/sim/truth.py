@@ -38,6 +38,8 @@ class FrameTruth:
         categories."""
         lut = np.zeros(max(bodies) + 2, dtype=np.int32)
         for body, instance in bodies.items():
+            if not 0 <= instance <= 65535:  # they are written as uint16
+                raise ValueError(f"instance ids must lie in 0..65535, got {instance}")
             lut[body + 1] = instance
         canon = {p.instance_id: (p.T_world_object, np.asarray(p.asset.half_size))
                  for p in placements if p.asset.category is not None}

@@ -20,6 +20,7 @@ from __future__ import annotations
 import mmap
 import multiprocessing
 import os
+import pickle
 from collections import deque
 from collections.abc import Iterator
 from concurrent.futures import Future
@@ -60,7 +61,9 @@ class FrameWorkers:
             try:
                 if world_config is not None:
                     self._views = _ViewFinder(context, world_config)
-                for _ in range(self.processes):
+                # Without memfd a frame would go through the pipe, and the render loop and
+                # the worker could each block sending to the other: compute it here instead.
+                for _ in range(self.processes if _SHARED else 0):
                     self._workers.append(_Worker(context))
             except BaseException:
                 self.close()
@@ -115,12 +118,18 @@ class _PipeFuture(Future):
             self.worker.receive_until(self)
         return super().result(timeout)
 
+    def exception(self, timeout: float | None = None) -> BaseException | None:
+        if not self.done():
+            self.worker.receive_until(self)
+        return super().exception(timeout)
+
 
 class _Worker:
     """One worker process, its pipe and its shared-memory slots.
 
     Results come back in the order frames were sent; a slot is reused only once the
-    result of the frame in it has been read.
+    reply for the frame in it has been read. Once the pipe fails, every waiting future
+    fails with the same error and the worker takes no more frames.
     """
 
     def __init__(self, context) -> None:
@@ -133,18 +142,21 @@ class _Worker:
         self._waiting: deque[_PipeFuture] = deque()
         self._slots: list[mmap.mmap | None] = [None] * SLOTS
         self._free = deque(range(SLOTS))
-        self._link.receive()  # the worker's imports are done before the first frame
+        self._broken: BaseException | None = None
+        try:
+            self._link.receive(starting=True)  # the worker's imports are done
+        except BaseException:
+            self.close()
+            raise
 
     def submit(self, frame: RenderedFrame, truth: FrameTruth) -> Future:
-        if not _SHARED:
-            future = _PipeFuture(self, None)
-            self._link.send(("frame", frame, truth, None))
-        else:
-            if not self._free:
-                self.receive_until(self._waiting[0])
-            slot = self._free.popleft()
-            future = _PipeFuture(self, slot)
-            arrays = [np.ascontiguousarray(getattr(frame, name)) for name in _ARRAYS]
+        self._check()
+        while not self._free:
+            self._receive_oldest()
+        arrays = [np.ascontiguousarray(getattr(frame, name)) for name in _ARRAYS]
+        small = replace(frame, **{name: None for name in _ARRAYS})
+        slot = self._free.popleft()
+        try:
             self._ensure(slot, sum(a.nbytes for a in arrays))
             specs, offset = [], 0
             for a in arrays:
@@ -152,10 +164,19 @@ class _Worker:
                     a.reshape(-1).view(np.uint8)
                 specs.append((offset, a.shape, a.dtype.str))
                 offset += a.nbytes
-            small = replace(frame, **{name: None for name in _ARRAYS})
             self._link.send(("frame", small, truth, (slot, specs)))
+        except BaseException as exc:
+            self._free.appendleft(slot)
+            if isinstance(exc, RuntimeError) and exc is self._link.last_error:
+                self._fail_all(exc)  # the pipe itself failed
+            raise
+        future = _PipeFuture(self, slot)
         self._waiting.append(future)
         return future
+
+    def _check(self) -> None:
+        if self._broken is not None:
+            raise RuntimeError(str(self._broken)) from self._broken
 
     def _ensure(self, slot: int, nbytes: int) -> None:
         """Gives ``slot`` at least ``nbytes`` of shared memory, shared with the worker."""
@@ -179,16 +200,32 @@ class _Worker:
 
     def receive_until(self, future: _PipeFuture) -> None:
         while not future.done():
-            oldest = self._waiting.popleft()
+            self._check()
+            self._receive_oldest()
+
+    def _receive_oldest(self) -> None:
+        """Reads the reply for the oldest frame sent (a cancelled frame's is dropped)."""
+        oldest = self._waiting.popleft()
+        try:
             ok, value = self._link.receive()
-            if oldest.slot is not None:
-                self._free.append(oldest.slot)
-            if oldest.cancelled():
-                continue
-            if ok:
-                oldest.set_result(value)
-            else:
-                oldest.set_exception(value)
+        except BaseException as exc:
+            self._waiting.appendleft(oldest)
+            self._fail_all(exc)
+            raise
+        self._free.append(oldest.slot)
+        if oldest.cancelled():
+            return
+        if ok:
+            oldest.set_result(value)
+        else:
+            oldest.set_exception(value)
+
+    def _fail_all(self, exc: BaseException) -> None:
+        self._broken = exc
+        for future in self._waiting:
+            if not future.done():
+                future.set_exception(exc)
+        self._waiting.clear()
 
     def close(self) -> None:
         self._link.close()
@@ -203,6 +240,7 @@ class _Link:
 
     def __init__(self, conn, process) -> None:
         self.conn, self.process = conn, process
+        self.last_error: RuntimeError | None = None
 
     def send(self, message: Any) -> None:
         try:
@@ -210,17 +248,22 @@ class _Link:
         except OSError as exc:
             raise self.stopped() from exc
 
-    def receive(self) -> Any:
+    def receive(self, starting: bool = False) -> Any:
         try:
             return self.conn.recv()
         except (EOFError, OSError) as exc:
-            raise self.stopped() from exc
+            raise self.stopped(starting) from exc
 
-    def stopped(self) -> RuntimeError:
+    def stopped(self, starting: bool = False) -> RuntimeError:
         self.process.join(timeout=1)
-        return RuntimeError(
-            f"the {self.process.name} worker process stopped (exit code "
-            f"{self.process.exitcode}); frames not yet committed are redone on resume")
+        code = self.process.exitcode
+        if starting:
+            text = f"the {self.process.name} worker process did not start (exit code {code})"
+        else:
+            text = (f"the {self.process.name} worker process stopped (exit code {code}); "
+                    "frames not yet committed are redone on resume")
+        self.last_error = RuntimeError(text)
+        return self.last_error
 
     def close(self) -> None:
         try:
@@ -260,10 +303,7 @@ def _serve(conn) -> None:
                 frame = replace(frame, **arrays)
             conn.send((True, truth_and_files(frame, truth)))
         except Exception as exc:  # noqa: BLE001 - sent back to the render loop
-            try:
-                conn.send((False, exc))
-            except Exception:  # noqa: BLE001 - an exception that does not pickle
-                conn.send((False, RuntimeError(f"{type(exc).__name__}: {exc}")))
+            conn.send((False, _portable(exc)))
 
 
 def _reach_inline(world: World, candidates, frames: int):
@@ -290,7 +330,11 @@ class _ViewFinder:
         child.close()
         self._request = 0
         self._link = _Link(self._conn, self._process)
-        self._link.receive()  # the robot is loaded
+        try:
+            self._link.receive(starting=True)  # the robot is loaded
+        except BaseException:
+            self._link.close()
+            raise
 
     def views(self, candidates, frames: int):
         self._request += 1
@@ -321,9 +365,22 @@ def _serve_views(conn, config: WorldConfig) -> None:
 
 
 def _idle_priority() -> None:
-    """Runs this process only on cores nothing else wants (Linux)."""
+    """Runs this process only on cores nothing else wants (Linux; where a sandbox
+    refuses, it keeps its priority)."""
     if hasattr(os, "SCHED_IDLE"):
-        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+        try:
+            os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+        except OSError:
+            pass
+
+
+def _portable(exc: Exception) -> Exception:
+    """``exc`` if it survives the trip through the pipe, else a RuntimeError that says it."""
+    try:
+        pickle.loads(pickle.dumps(exc))
+    except Exception:  # noqa: BLE001 - any pickling failure
+        return RuntimeError(f"{type(exc).__name__}: {exc}")
+    return exc
 
 
 def _messages(conn):

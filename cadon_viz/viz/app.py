@@ -245,6 +245,7 @@ class App:
             self.stop()
 
     def stop(self) -> None:
+        gc.unfreeze()  # see __init__
         self.server.stop()
         if self.ctx.rerun is not None:
             self.ctx.rerun.close()

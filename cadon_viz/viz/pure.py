@@ -258,8 +258,9 @@ def picture_html(caption: str, base_jpeg: str, size: tuple[int, int],
     """One match picture as an HTML ``<figure>``: the target, optionally the heatmap
     stretched over it at opacity ``alpha`` and a crosshair at ``marker``.
 
-    The browser does the blending and the scaling, so a click only has to send the
-    small heatmap (the target's JPEG text is made once, when it is selected).
+    The browser does the blending and the scaling, so a click only encodes the small
+    heatmap; the target's JPEG text is made once, when it is selected (and sent again
+    with every click's HTML).
     New HTML also shows in a single update, where viser's GUI image needs a second
     render to make its blob URL: one software-rendered frame less per click.
 

@@ -11,6 +11,7 @@ The click path reads only in-memory caches.
 
 from __future__ import annotations
 
+import threading
 import time
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
@@ -92,6 +93,7 @@ class MatchPanel(Panel):
         self.clicks = 0
         self.latencies_ms: deque[float] = deque(maxlen=10_000)
         self._wall = None
+        self._busy = threading.RLock()
         self._cells: dict[tuple[int, str], tuple[viser.ImageHandle, ImagePlane]] = {}
         self._pictures: dict[tuple[int, str], _Picture] = {}
         self._markers: dict[tuple[int, str], viser.SceneNodeHandle] = {}
@@ -118,22 +120,29 @@ class MatchPanel(Panel):
         return keys[min(len(keys) - 1, max(1, len(keys) // 4))]
 
     def set_source(self, key: FrameKey) -> None:
-        if key != self.source:
-            self.source = key
-            self.source_dropdown.value = frame_label(key)  # a no-op set_source when it fires
-            self._rebuild()
+        with self._busy:
+            if key != self.source:
+                self.source = key
+                self.source_dropdown.value = frame_label(key)  # fires a no-op set_source
+                self._rebuild()
 
     def add_target(self, key: FrameKey) -> None:
-        if key not in self.targets:
-            self.set_targets([*self.targets, key])
+        with self._busy:
+            if key not in self.targets:
+                self.set_targets([*self.targets, key])
 
     def set_targets(self, keys: list[FrameKey]) -> None:
-        self.targets = list(dict.fromkeys(keys))
-        self._rebuild()
+        with self._busy:
+            self.targets = list(dict.fromkeys(keys))
+            self._rebuild()
 
     def _rebuild(self) -> None:
         """Loads and describes the selection (network runs here, never on click), then
         lays out the wall."""
+        with self._busy:  # viser may run a click and a selection change at once
+            self._rebuild_locked()
+
+    def _rebuild_locked(self) -> None:
         ctx = self.ctx
         self.result_md.content = "Computing descriptors..."
         ctx.descriptors.warm([self.source, *self.targets])
@@ -239,6 +248,10 @@ class MatchPanel(Panel):
         Reads only in-memory caches; returns the results (also kept in ``last_results``).
         """
         t0 = time.perf_counter() if t0 is None else t0
+        with self._busy:
+            return self._click_locked(pixel, t0)
+
+    def _click_locked(self, pixel: tuple[int, int], t0: float) -> list[MatchResult]:
         ctx = self.ctx
         queries = []
         for m in ctx.models:
