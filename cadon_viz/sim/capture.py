@@ -244,7 +244,8 @@ def capture_scene(world: World, plan: ScenePlan, objects: ObjectSet, scene_dir: 
     if kp_file.is_file() and done:
         old = layout.read_yaml(kp_file)
         keypoints = {int(k): v for k, v in (old.get("frames") or {}).items() if int(k) in done}
-    local = FrameWorkers(0) if workers is None else workers
+    inline = FrameWorkers(0)
+    local = inline if workers is None else workers
     pending: deque[tuple[int, np.ndarray, Future]] = deque()
 
     def commit_oldest() -> None:
@@ -272,7 +273,10 @@ def capture_scene(world: World, plan: ScenePlan, objects: ObjectSet, scene_dir: 
             while len(pending) >= IN_FLIGHT:
                 commit_oldest()
             frame = RenderedFrame(Path(scene_dir), index, rgb, depth, seg, T_cam, camera.K)
-            pending.append((index, T_cam, local.submit(frame, truth)))
+            # The last frame is done here, beside the worker's last ones: the render loop
+            # would only wait for them otherwise (the same files either way).
+            last = index == plan.frames - 1 and local is not inline
+            pending.append((index, T_cam, (inline if last else local).submit(frame, truth)))
         while pending:
             commit_oldest()
     finally:
