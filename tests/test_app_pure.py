@@ -86,9 +86,9 @@ def test_heat_colours_follow_exp_kernel():
     assert (colours[0, 0] == cmap[-1]).all() and (colours[0, 2] == cmap[0]).all()
 
 
-def test_heatmap_image_blends():
+def test_heatmap_blends_over_the_image():
     image = np.full((2, 2, 3), 100, np.uint8)
-    out = pure.heatmap_image(image, np.zeros((2, 2), np.float32), 0.1, alpha=0.5)
+    out = pure.blend(image, pure.heat_colours(np.zeros((2, 2), np.float32), 0.1), 0.5)
     hot = pure.colormap_lut("inferno")[-1].astype(int)
     assert np.abs(out[0, 0].astype(int) - (100 + hot) / 2).max() <= 1
     with pytest.raises(ValueError):

@@ -193,13 +193,6 @@ def blend(image: np.ndarray, overlay: np.ndarray, alpha: float) -> np.ndarray:
     )
 
 
-def heatmap_image(
-    image: np.ndarray, distance: np.ndarray, kernel: float, alpha: float = 0.6
-) -> np.ndarray:
-    """The heatmap ``exp(-d / kernel)`` in colour, blended over ``image``."""
-    return blend(image, heat_colours(distance, kernel), alpha)
-
-
 def draw_marker(image: np.ndarray, col: int, row: int, colour=(0, 255, 0)) -> np.ndarray:
     """A copy of ``image`` with a crosshair at pixel ``(col, row)``."""
     import cv2
