@@ -112,6 +112,6 @@ def test_canonical_points_match_the_image_and_unknown_bodies_are_background():
     assert len(rows) == 29 * 10 and (rows > 0).all()
     np.testing.assert_allclose(image[rows, cols], values.astype(np.float32))
     assert np.isnan(image[0]).all() and np.isnan(image[:, :10]).all()
-    truth = FrameTruth(np.array([0, 0, 7], dtype=np.int32), {}, {})  # body 1 is instance 7
+    truth = FrameTruth(np.array([0, 0, 7, 0], dtype=np.uint16), {}, {})  # body 1: instance 7
     seg = np.array([[-1, 0, 1, 2, 99, -5]], dtype=np.int32)
     assert truth.instances(seg).tolist() == [[0, 0, 7, 0, 0, 0]]

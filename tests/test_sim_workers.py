@@ -21,7 +21,7 @@ def _truth() -> FrameTruth:
     T_object = np.eye(4)
     T_object[:3, 3] = [0.0, 0.0, 0.5]
     return FrameTruth(
-        lut=np.array([0, 1], dtype=np.int32),  # body 0 is instance 1
+        lut=np.array([0, 1, 0], dtype=np.uint16),  # body 0 is instance 1
         canon={1: (T_object, np.array([0.2, 0.2, 0.2]))},
         keypoints={1: (["centre", "off"], np.array([[0.0, 0.0, 0.0], [0.5, 0.5, 0.0]]))},
     )
@@ -96,7 +96,7 @@ def test_a_dead_worker_fails_every_waiting_frame_and_takes_no_more(tmp_path):
     with FrameWorkers(1) as workers:
         first = workers.submit(_frame(tmp_path / "s", 0, 0), truth)
         first.result()
-        process = workers._workers[0]._process
+        process = workers._workers[0]._link.process
         os.kill(process.pid, signal.SIGKILL)
         process.join()
         stop = r"worker process stopped \(exit code -9\)"

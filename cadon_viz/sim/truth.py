@@ -23,7 +23,9 @@ class FrameTruth:
     """What turns one scene's renders into ground truth (small, picklable).
 
     Attributes:
-        lut: pybullet body id + 1 -> instance id (0 for the robot, table, background).
+        lut: uint16, pybullet body id + 1 -> instance id (0 for the robot, table,
+            background), with one 0 past the last body, so that clipping sends any
+            unknown id to 0.
         canon: instance id -> ``(T_world_object, half_size)`` of categorised instances.
         keypoints: instance id -> ``(names, canonical points (N, 3))``.
     """
@@ -36,7 +38,7 @@ class FrameTruth:
     def create(placements, bodies: dict[int, int], categories: dict) -> FrameTruth:
         """From a plan's placements, ``{body id: instance id}`` and the object set's
         categories."""
-        lut = np.zeros(max(bodies) + 2, dtype=np.int32)
+        lut = np.zeros(max(bodies) + 3, dtype=np.uint16)
         for body, instance in bodies.items():
             if not 0 <= instance <= 65535:  # they are written as uint16
                 raise ValueError(f"instance ids must lie in 0..65535, got {instance}")
@@ -52,9 +54,7 @@ class FrameTruth:
 
     def instances(self, seg: np.ndarray) -> np.ndarray:
         """Instance ids ``(H, W)`` uint16 from pybullet body ids (-1 = background)."""
-        # a 0 after the table, so that clipping sends unknown ids to 0 at both ends
-        padded = np.concatenate([self.lut, [0]]).astype(np.uint16)
-        return np.take(padded, np.asarray(seg) + 1, mode="clip")
+        return np.take(self.lut, np.asarray(seg) + 1, mode="clip")
 
     def frame_keypoints(self, K, T_world_camera, depth_q, ids) -> dict[int, dict[str, list]]:
         """instance id -> keypoint -> ``[u, v, z, visible]`` in one frame."""

@@ -109,7 +109,7 @@ class FrameWorkers:
 class _PipeFuture(Future):
     """A future whose result is read from its worker's pipe when it is asked for."""
 
-    def __init__(self, worker: _Worker, slot: int | None) -> None:
+    def __init__(self, worker: _Worker, slot: int) -> None:
         super().__init__()
         self.worker, self.slot = worker, slot
 
@@ -133,21 +133,11 @@ class _Worker:
     """
 
     def __init__(self, context) -> None:
-        self._conn, child = context.Pipe(duplex=True)
-        self._process = context.Process(target=_serve, args=(child,), daemon=True,
-                                        name="cadon-viz-truth")
-        self._process.start()
-        child.close()
-        self._link = _Link(self._conn, self._process)
         self._waiting: deque[_PipeFuture] = deque()
         self._slots: list[mmap.mmap | None] = [None] * SLOTS
         self._free = deque(range(SLOTS))
         self._broken: BaseException | None = None
-        try:
-            self._link.receive(starting=True)  # the worker's imports are done
-        except BaseException:
-            self.close()
-            raise
+        self._link = _Link(context, _serve, (), "cadon-viz-truth")
 
     def submit(self, frame: RenderedFrame, truth: FrameTruth) -> Future:
         self._check()
@@ -164,11 +154,13 @@ class _Worker:
                     a.reshape(-1).view(np.uint8)
                 specs.append((offset, a.shape, a.dtype.str))
                 offset += a.nbytes
-            self._link.send(("frame", small, truth, (slot, specs)))
-        except BaseException as exc:
+            self._link.send(("frame", small, truth, slot, specs))
+        except WorkerStopped as exc:
             self._free.appendleft(slot)
-            if isinstance(exc, RuntimeError) and exc is self._link.last_error:
-                self._fail_all(exc)  # the pipe itself failed
+            self._fail_all(exc)
+            raise
+        except BaseException:
+            self._free.appendleft(slot)
             raise
         future = _PipeFuture(self, slot)
         self._waiting.append(future)
@@ -189,7 +181,7 @@ class _Worker:
             buffer = mmap.mmap(fd, nbytes)
             self._link.send(("slot", slot, nbytes))
             try:
-                reduction.send_handle(self._conn, fd, self._process.pid)
+                reduction.send_handle(self._link.conn, fd, self._link.process.pid)
             except OSError as exc:
                 raise self._link.stopped() from exc
         finally:
@@ -235,12 +227,32 @@ class _Worker:
         self._slots = [None] * SLOTS
 
 
-class _Link:
-    """The render loop's end of a pipe to a worker process: errors name the process."""
+class WorkerStopped(RuntimeError):
+    """A worker process died or could not start (the message names it)."""
 
-    def __init__(self, conn, process) -> None:
-        self.conn, self.process = conn, process
-        self.last_error: RuntimeError | None = None
+
+class _Link:
+    """The render loop's end of a pipe to a spawned worker process; errors name it.
+
+    Args:
+        context: A ``spawn`` multiprocessing context.
+        target: The worker's loop, called as ``target(conn, *args)``; it sends one
+            message when it is ready, which the constructor waits for.
+        args: More arguments for ``target``.
+        name: Process name (shown in errors).
+    """
+
+    def __init__(self, context, target, args: tuple, name: str) -> None:
+        self.conn, child = context.Pipe(duplex=True)
+        self.process = context.Process(target=target, args=(child, *args), daemon=True,
+                                       name=name)
+        self.process.start()
+        child.close()
+        try:
+            self.receive(starting=True)
+        except BaseException:
+            self.close()
+            raise
 
     def send(self, message: Any) -> None:
         try:
@@ -254,16 +266,14 @@ class _Link:
         except (EOFError, OSError) as exc:
             raise self.stopped(starting) from exc
 
-    def stopped(self, starting: bool = False) -> RuntimeError:
+    def stopped(self, starting: bool = False) -> WorkerStopped:
         self.process.join(timeout=1)
         code = self.process.exitcode
         if starting:
-            text = f"the {self.process.name} worker process did not start (exit code {code})"
-        else:
-            text = (f"the {self.process.name} worker process stopped (exit code {code}); "
-                    "frames not yet committed are redone on resume")
-        self.last_error = RuntimeError(text)
-        return self.last_error
+            return WorkerStopped(
+                f"the {self.process.name} worker process did not start (exit code {code})")
+        return WorkerStopped(f"the {self.process.name} worker process stopped (exit code "
+                             f"{code}); frames not yet committed are redone on resume")
 
     def close(self) -> None:
         try:
@@ -283,7 +293,7 @@ def _serve(conn) -> None:
 
     _idle_priority()
     slots: dict[int, mmap.mmap] = {}
-    conn.send((True, None))
+    conn.send((True, None))  # ready: imports done
     for message in _messages(conn):
         if message[0] == "slot":
             _, slot, nbytes = message
@@ -293,15 +303,12 @@ def _serve(conn) -> None:
             finally:
                 os.close(fd)
             continue
-        _, frame, truth, shared = message
+        _, frame, truth, slot, specs = message
         try:
-            if shared is not None:
-                slot, specs = shared
-                arrays = {name: np.frombuffer(slots[slot], np.dtype(dtype), int(np.prod(shape)),
-                                              offset).reshape(shape)
-                          for name, (offset, shape, dtype) in zip(_ARRAYS, specs, strict=True)}
-                frame = replace(frame, **arrays)
-            conn.send((True, truth_and_files(frame, truth)))
+            arrays = {name: np.frombuffer(slots[slot], np.dtype(dtype), int(np.prod(shape)),
+                                          offset).reshape(shape)
+                      for name, (offset, shape, dtype) in zip(_ARRAYS, specs, strict=True)}
+            conn.send((True, truth_and_files(replace(frame, **arrays), truth)))
         except Exception as exc:  # noqa: BLE001 - sent back to the render loop
             conn.send((False, _portable(exc)))
 
@@ -323,18 +330,8 @@ class _ViewFinder:
 
     def __init__(self, context, config: WorldConfig) -> None:
         self.config = config
-        self._conn, child = context.Pipe(duplex=True)
-        self._process = context.Process(target=_serve_views, args=(child, config),
-                                        daemon=True, name="cadon-viz-ik")
-        self._process.start()
-        child.close()
         self._request = 0
-        self._link = _Link(self._conn, self._process)
-        try:
-            self._link.receive(starting=True)  # the robot is loaded
-        except BaseException:
-            self._link.close()
-            raise
+        self._link = _Link(context, _serve_views, (config,), "cadon-viz-ik")
 
     def views(self, candidates, frames: int):
         self._request += 1
@@ -357,7 +354,7 @@ def _serve_views(conn, config: WorldConfig) -> None:
 
     _idle_priority()
     with World(config, renderer="none") as world:
-        conn.send(("ready",))
+        conn.send(("ready",))  # the robot is loaded
         for request, candidates, frames in _messages(conn):
             for T, q in _reach_inline(world, candidates, frames):
                 conn.send((request, T, q))
