@@ -10,9 +10,9 @@ Measures:
         updated target images, markers and text handed to the websocket (flushed).
     browser: in the page's own clock, from the pointer going down on the source
         image to the first animation frame after every updated match picture (one
-        per target and model, in the control panel: the target with the heatmap
-        stretched over it and a crosshair) has loaded both its layers, i.e. the frame
-        that paints them.
+        per target and model, in the control panel: the target, a CSS background
+        sent once per selection, with the click's heatmap stretched over it and a
+        crosshair) has loaded its heatmap, i.e. the frame that paints them.
     browser_text: the same start to the click's result text appearing in the page
         (it travels in the same message batch as the pictures, and shows sooner).
     The markers on the 3D wall follow in a second batch and are not timed here.
@@ -38,8 +38,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 
-# Page hooks: the pointer-down time, the load (decoded, ready to paint) of both layers
-# of every match picture (target and heatmap), and the first animation frame after them.
+# Page hooks: the pointer-down time, the load (decoded, ready to paint) of the heatmap
+# layer of every match picture, and the first animation frame after them.
 _PAGE_HOOKS = """
 window.__lat = {down: 0, loads: [], frames: [], text: {}};
 const L = window.__lat;
@@ -132,10 +132,10 @@ def main() -> None:
                     page.mouse.click(x, y)
                     page.wait_for_function("t => document.body.innerText.includes(t)",
                                            arg=f"Click {n}:", timeout=30_000, polling=5)
-                    # Match pictures that differ from the last click's (two layers each
-                    # load); an unchanged one is not sent again.
+                    # Match pictures that differ from the last click's; an unchanged one
+                    # is not sent again.
                     now = {(r.target, r.model): (r.uv, r.heat) for r in match.last_results}
-                    need = 2 * sum(k not in shown or shown[k][0] != uv
+                    need = sum(k not in shown or shown[k][0] != uv
                                    or not np.array_equal(shown[k][1], heat)
                                    for k, (uv, heat) in now.items())
                     shown = now

@@ -111,7 +111,7 @@ def test_canvas_click_puts_marker_on_known_answer(app, browser):
         assert by_model["position"].point_world is not None
         # The panel's match picture, as the browser draws it, is the heatmap blended over
         # the target with the marker (the server's own composition), not the plain target.
-        figure = page.locator('figure:has(img[alt="target 1, position"])').locator("div")
+        figure = page.locator('figure[data-caption="target 1, position"] > div')
         page.wait_for_function(
             "() => [...document.querySelectorAll('img[data-match]')].every(i => i.complete)")
         shot = _png(figure.screenshot())

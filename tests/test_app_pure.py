@@ -190,21 +190,26 @@ def test_picture_html_layers_target_heatmap_and_marker():
     rows, cols = np.mgrid[0:48, 0:64]
     image = np.stack([cols * 4, rows * 5, np.full_like(rows, 30)], -1).astype(np.uint8)
     heat = np.full((24, 32, 3), (200, 10, 10), np.uint8)
-    base = pure.jpeg_base64(image, quality=95)
-    plain = pure.picture_html("t1 <don> & co", base, (64, 48))
-    assert "t1 &lt;don&gt; &amp; co" in plain and "<don>" not in plain
-    assert 'width="64" height="48"' in plain and "heat" not in plain and "<svg" not in plain
 
     def decode(data: str) -> np.ndarray:
         back = cv2.imdecode(np.frombuffer(base64.b64decode(data), np.uint8), cv2.IMREAD_COLOR)
         return cv2.cvtColor(back, cv2.COLOR_BGR2RGB)
 
-    html = pure.picture_html("c", base, (64, 48), pure.jpeg_base64(heat), 0.6, (10, 20),
+    base = pure.jpeg_base64(image, quality=95)
+    style = pure.picture_style("cm-t0", base)
+    data = re.fullmatch(r"<style>\.cm-t0\{background-image:url\(data:image/jpeg;base64,"
+                        r"([^)]+)\);background-size:100% 100%\}</style>", style).group(1)
+    assert np.abs(decode(data).astype(int) - image).mean() < 3  # RGB order kept
+    plain = pure.picture_html("t1 <don> & co", "cm-t0", (64, 48))
+    assert "t1 &lt;don&gt; &amp; co" in plain and "<don>" not in plain
+    assert 'class="cm-t0"' in plain and "aspect-ratio:64/48" in plain
+    assert "<img" not in plain and "<svg" not in plain
+    html = pure.picture_html("c", "cm-t0", (64, 48), pure.jpeg_base64(heat), 0.6, (10, 20),
                              (0, 190, 255))
+    assert base not in html  # the target is not sent again with a click
     layers = re.findall(r'data-match="(\w+)"[^>]*src="data:image/jpeg;base64,([^"]+)"', html)
-    assert [name for name, _ in layers] == ["base", "heat"]
-    assert np.abs(decode(layers[0][1]).astype(int) - image).mean() < 3  # RGB order kept
-    assert np.abs(decode(layers[1][1]).astype(int) - heat).mean() < 3
+    assert [name for name, _ in layers] == ["heat"]
+    assert np.abs(decode(layers[0][1]).astype(int) - heat).mean() < 3
     assert "opacity:0.600" in html and 'stroke="rgb(0,190,255)"' in html
     assert 'x1="10.5" y1="17.0" x2="10.5" y2="24.0"' in html  # vertical bar through (10, 20)
 

@@ -29,6 +29,7 @@ from cadon_viz.viz.pure import (
     ImagePlane,
     jpeg_base64,
     picture_html,
+    picture_style,
     ray_to_pixel,
     uv_to_world,
     wall_pose,
@@ -57,7 +58,7 @@ class _Picture:
 
     handle: viser.GuiHtmlHandle
     caption: str
-    base_jpeg: str
+    css_class: str
     size: tuple[int, int]
 
 
@@ -96,6 +97,8 @@ class MatchPanel(Panel):
         self._busy = threading.RLock()
         self._cells: dict[tuple[int, str], tuple[viser.ImageHandle, ImagePlane]] = {}
         self._pictures: dict[tuple[int, str], _Picture] = {}
+        self._styles: list[viser.GuiHtmlHandle] = []
+        self._rebuilds = 0
         self._markers: dict[tuple[int, str], viser.SceneNodeHandle] = {}
         self._grasp: dict[tuple[int, str], viser.SceneNodeHandle] = {}
         self._grasp_frames: dict[int, tuple[np.ndarray, float, np.ndarray]] = {}
@@ -152,6 +155,10 @@ class MatchPanel(Panel):
         self._wall = self.client.scene.add_frame(self.node("wall"), show_axes=False)
         for picture in self._pictures.values():
             picture.handle.remove()
+        for style in self._styles:
+            style.remove()
+        self._styles = []
+        self._rebuilds += 1
         self._cells, self._markers, self._grasp, self._grasp_frames = {}, {}, {}, {}
         self._pictures = {}
         models = ctx.models
@@ -184,13 +191,18 @@ class MatchPanel(Panel):
                 self.node(f"wall/t{i}/image"), rec.rgb, CELL, CELL * th / tw,
                 format="jpeg", jpeg_quality=JPEG_QUALITY, **_pose_kwargs(plane.T_world_plane),
             )
-            base = jpeg_base64(rec.rgb, JPEG_QUALITY)  # once; every click reuses it
+            # the target picture goes to the browser once, as a CSS class every click uses
+            css_class = f"cadon-match-{id(self):x}-{self._rebuilds}-t{i}"
+            with self._pictures_folder:
+                self._styles.append(self.client.gui.add_html(
+                    picture_style(css_class, jpeg_base64(rec.rgb, JPEG_QUALITY))))
             for j, m in enumerate(models):
                 self._cells[(i, m.name)] = (handle, plane)
                 caption = f"target {i + 1}, {m.name}"
                 with self._pictures_folder:
-                    picture = self.client.gui.add_html(picture_html(caption, base, (tw, th)))
-                self._pictures[(i, m.name)] = _Picture(picture, caption, base, (tw, th))
+                    picture = self.client.gui.add_html(
+                        picture_html(caption, css_class, (tw, th)))
+                self._pictures[(i, m.name)] = _Picture(picture, caption, css_class, (tw, th))
                 self._markers[(i, m.name)] = self._marker(f"wall/t{i}/{m.name}_marker",
                                                           _colour(j), visible=False)
             self._add_reconstruction(i, key, centres[row, 2], cell_h)
@@ -274,7 +286,7 @@ class MatchPanel(Panel):
             res = match_one(m.name, query, rec, desc, pixel, m.kernel, heat_desc=small,
                             marker_colour=_colour(j), index=index)
             pic = self._pictures[(i, m.name)]
-            return res, picture_html(pic.caption, pic.base_jpeg, pic.size,
+            return res, picture_html(pic.caption, pic.css_class, pic.size,
                                      jpeg_base64(res.heat, JPEG_QUALITY), res.alpha, res.uv,
                                      res.marker_colour)
 
