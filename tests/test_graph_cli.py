@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -101,7 +103,9 @@ def test_featurisers_registry(blobs):
 
 def test_cli_graph(blobs, tmp_path, capsys):
     out = tmp_path / "g" / "graph.npz"
-    args = [str(blobs), "--out", str(out), "--n-global", "6", "--discover", "louvain", "--quiet"]
+    args = [str(blobs), "--out", str(out), "--featuriser", "raw", "--n-global", "6",
+            "--lam", "0.05", "--n-local", "3", "--walk-p", "0.25", "--negative-power", "2",
+            "--discover", "louvain", "--quiet"]
     with pytest.raises(SystemExit) as e:
         main(["graph", *args])
     assert e.value.code == 0
@@ -112,6 +116,41 @@ def test_cli_graph(blobs, tmp_path, capsys):
     assert set(g.labels) == set(COLOURS)
     assert g.names[0] == "blue_0"
     assert "louvain:" in text and "accuracy" in text
+    # every option reaches the graph's recorded config
+    assert (g.config.lam, g.config.n_local, g.config.n_global) == (0.05, 3, 6)
+    assert (g.config.walk_p, g.config.negative_power, g.config.w_plus) == (0.25, 2.0, "count")
+    # the last line is JSON with the diagnostics, and the file stores the same figures
+    last = json.loads(text.strip().splitlines()[-1])
+    for key in ("edge_precision", "negative_other_category", "positive_same_category",
+                "class_purity", "classes_found", "edges"):
+        assert key in last and last[key] == g.diagnostics[key]
+
+
+def test_cli_graph_reads_the_training_split_only(blobs, tmp_path, capsys):
+    data = tmp_path / "data"
+    shutil.copytree(blobs, data)
+    meta = data / "red_3" / "scene.yaml"
+    meta.write_text(meta.read_text() + "split: test\n")
+    for extra, nodes in (([], 11), (["--include-test"], 12)):
+        out = tmp_path / f"g{nodes}.npz"
+        args = ["graph", str(data), "--out", str(out), "--featuriser", "raw", "--n-global",
+                "6", "--quiet", *extra]
+        with pytest.raises(SystemExit) as e:
+            main(args)
+        assert e.value.code == 0
+        names = SimilarityGraph.load(out).names
+        assert len(names) == nodes and ("red_3" in names) == bool(extra)
+    capsys.readouterr()
+
+
+@pytest.mark.parametrize("option", [["--n-global", "0"], ["--n-local", "-1"],
+                                    ["--walk-p", "2"], ["--lam", "-1"]])
+def test_cli_graph_refuses_bad_options(blobs, tmp_path, capsys, option):
+    out = tmp_path / "g.npz"
+    with pytest.raises(SystemExit) as e:
+        main(["graph", str(blobs), "--out", str(out), "--quiet", *option])
+    assert e.value.code == 1
+    assert "ERROR bad graph option" in capsys.readouterr().out and not out.exists()
 
 
 def test_cli_graph_errors(tmp_path, capsys):

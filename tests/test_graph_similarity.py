@@ -45,6 +45,8 @@ def test_w_minus_by_hand():
 
 def test_w_plus_by_hand():
     hist = np.array([[2, 2, 0], [0, 1, 1], [4, 0, 0]])
+    count = w_plus(hist)  # the default: frame pairs sharing a global cluster
+    assert count[0, 1] == 2 and count[0, 2] == 8 and count[1, 2] == 0
     co = w_plus(hist, "cooccurrence")
     assert co[0, 1] == pytest.approx(0.25) and co[0, 2] == pytest.approx(0.5) and co[1, 2] == 0
     inter = w_plus(hist, "intersection")
@@ -54,16 +56,24 @@ def test_w_plus_by_hand():
         w_plus(hist, "nope")
 
 
-def test_cooccurrence_is_the_fraction_of_frame_pairs_sharing_a_cluster():
+def test_w_plus_counts_the_frame_pairs_sharing_a_cluster():
     rng = np.random.default_rng(0)
     seq = rng.integers(0, 4, 60)
     seq[:4] = np.arange(4)
     clusters = rng.integers(0, 5, 60)
-    wp = w_plus(histograms(seq, clusters, 4, 5))
+    hist = histograms(seq, clusters, 4, 5)
+    count, fraction = w_plus(hist, "count"), w_plus(hist, "cooccurrence")
     for i in range(4):
         for j in range(4):
-            a, b = clusters[seq == i], clusters[seq == j]
-            assert wp[i, j] == pytest.approx((a[:, None] == b[None, :]).mean())
+            if i == j:
+                continue
+            pairs = sum(  # a direct loop over every (frame of i, frame of j) pair
+                1 for f in range(60) for g in range(60)
+                if seq[f] == i and seq[g] == j and clusters[f] == clusters[g]
+            )
+            assert count[i, j] == pairs
+            n_i, n_j = (seq == i).sum(), (seq == j).sum()
+            assert fraction[i, j] == pytest.approx(pairs / (n_i * n_j))
 
 
 def test_w_and_confidence_by_hand():

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+import json
+
 import numpy as np
 import pytest
 import torch
 
+from cadon_viz.cli import main
 from cadon_viz.data import Dataset
 from cadon_viz.graph.similarity import SimilarityGraph
 from cadon_viz.model.network import NetworkConfig
@@ -76,9 +80,14 @@ def test_hard_sampler_never_pairs_sequences_whose_classes_agree(spheres):
     assert cross_seen > 10 and skipped > 5  # both branches ran
 
 
-def test_soft_sampler_negative_weight_is_the_confidence(spheres, tmp_path):
-    sampler = make_variant("don-soft", context(spheres, out=tmp_path))
+@pytest.mark.parametrize("negatives", ["confidence", "complement"])
+def test_soft_sampler_negative_weight_enters_once(spheres, tmp_path, negatives):
+    graph_cfg = dataclasses.replace(SMALL.class_aware.graph, negatives=negatives)
+    config = dataclasses.replace(
+        SMALL, class_aware=dataclasses.replace(SMALL.class_aware, graph=graph_cfg))
+    sampler = make_variant("don-soft", context(spheres, config, out=tmp_path))
     graph = SimilarityGraph.load(tmp_path / "graph.npz")
+    assert graph.config.negatives == negatives
     node = {n: i for i, n in enumerate(graph.names)}
     for step in range(10):
         batch = sampler.sample(step, step_random(0, step, 0, torch.device("cpu")))
@@ -86,9 +95,29 @@ def test_soft_sampler_negative_weight_is_the_confidence(spheres, tmp_path):
         assert (term.index_b >= 2 * len(batch.info["frames"])).all()
         for k, ((a, n), w) in enumerate(zip(batch.info["frames"], batch.info["negative_weight"],
                                             strict=True)):
-            assert a != n
-            assert w == pytest.approx(float(graph.confidence[node[a], node[n]]))
+            assert a != n  # never a same-sequence negative
+            # a confidence draw already drew in proportion to c: its weight is 1
+            c = float(graph.confidence[node[a], node[n]])
+            assert w == pytest.approx(1.0 if negatives == "confidence" else c)
             assert torch.allclose(term.weight[term.index_a == k], torch.tensor(w))
+
+
+def test_a_graph_parameter_given_to_train_reaches_the_graph(spheres, tmp_path, capsys):
+    out = tmp_path / "run"
+    args = ["train", str(spheres.root), "--out", str(out), "--variant", "don-soft",
+            "--iterations", "1", "--height", "36", "--width", "48", "--checkpoint-every", "5",
+            "--network.backbone", "resnet18", "--network.no-imagenet", "--no-progress",
+            "--class-aware.featuriser", "raw", "--class-aware.graph.lam", "0.05",
+            "--class-aware.graph.n-global", "7", "--class-aware.graph.negatives", "complement"]
+    with pytest.raises(SystemExit) as e:
+        main(args)
+    assert e.value.code == 0, capsys.readouterr().out
+    graph = SimilarityGraph.load(out / "graph.npz")
+    assert (graph.config.lam, graph.config.n_global, graph.config.negatives) == (
+        0.05, 7, "complement")
+    recorded = json.loads((out / "model.json").read_text())["train"]["class_aware"]["graph"]
+    assert recorded["lam"] == 0.05 and recorded["n_global"] == 7
+    assert graph.diagnostics is not None and "edge_precision" in graph.diagnostics
 
 
 def test_soft_gt_weight_is_one_exactly_across_categories(spheres):

@@ -84,7 +84,7 @@ def _features(featuriser, samples, batch: int = 32) -> np.ndarray:
     out = []
     for s in range(0, len(samples), batch):
         chunk = samples[s : s + batch]
-        out.append(featuriser([f.rgb() for _, f in chunk], [f.mask() for _, f in chunk]))
+        out.append(featuriser.featurise_frames([f for _, f in chunk]))
     return np.concatenate(out).astype(np.float32)
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import json
 from pathlib import Path
 from typing import Literal
 
@@ -10,7 +12,7 @@ import tyro
 
 def graph(
     dataset: tyro.conf.Positional[Path],
-    featuriser: str = "raw",
+    featuriser: str = "shape-colour",
     out: Path = Path("graph.npz"),
     weights: Path | None = None,
     crop_size: int | None = None,
@@ -19,17 +21,25 @@ def graph(
     n_local: int = 5,
     n_global: int = 300,
     lam: float = 0.1,
-    w_plus: Literal["cooccurrence", "intersection"] = "cooccurrence",
-    scale: Literal["rms", "none"] = "rms",
+    w_plus: Literal["count", "cooccurrence", "intersection"] = "count",
+    scale: Literal["rms", "none"] = "none",
+    walk_p: float = 0.0,
+    walk_length: int = 1,
+    negatives: Literal["confidence", "complement"] = "confidence",
+    negative_power: float = 6.0,
     discover: Literal["louvain", "greedy", "hdbscan", "none"] = "louvain",
+    include_test: bool = False,
     seed: int = 0,
     device: str = "cpu",
     quiet: bool = False,
 ) -> int:
     """Builds the similarity graph of a dataset's training sequences and saves it (.npz).
 
-    One node per single-object scene. Prints the number of classes found without K and,
-    when the scenes carry categories, their agreement with the ground truth.
+    One node per single-object sequence of the training split (what `cadon-viz train`
+    builds its graph over). Prints the number of classes found without K and, when the
+    scenes carry categories, the graph's diagnostics against them (edge precision, where
+    walk positives and negatives land, class purity); the last line is JSON, and the same
+    figures are stored in the graph file.
 
     Args:
         dataset: Dataset folder in the Dense Object Nets layout.
@@ -42,9 +52,17 @@ def graph(
         n_local: Local K-means clusters per sequence (N_l).
         n_global: Global K-means clusters over all frames (N_g).
         lam: Weight of W+ in W = max(lam W+ - W-, 0).
-        w_plus: Definition of W+ from the global-cluster histograms.
-        scale: Feature scaling before W- (rms: unit mean variance per dimension).
+        w_plus: Definition of W+: count (frame pairs sharing a global cluster, the paper's),
+            cooccurrence (that count / (n_i n_j)) or intersection.
+        scale: Feature scaling before W- (none: the paper's; rms: unit mean variance).
+        walk_p: Share of DON+Soft negatives drawn from the similar walk (0: none).
+        walk_length: Steps of the similar walk.
+        negatives: Dissimilar draw: confidence (in proportion to c^negative_power) or
+            complement (in proportion to 1 - P^L, the paper's 1 - p).
+        negative_power: Power of the confidence in the confidence draw.
         discover: Class discovery without K run on the graph (none to skip).
+        include_test: Also make nodes of the test split's sequences (for the app; training
+            never sees them).
         seed: Seed of every random choice.
         device: Torch device of the featuriser.
         quiet: No progress bars.
@@ -53,6 +71,7 @@ def graph(
 
     from cadon_viz.data import Dataset, DatasetError
     from cadon_viz.graph.classes import agreement, discover_classes
+    from cadon_viz.graph.diagnostics import graph_diagnostics
     from cadon_viz.graph.features import (
         FeaturiserConfig,
         FeaturiserError,
@@ -63,9 +82,22 @@ def graph(
     from cadon_viz.graph.similarity import GraphConfig, build_similarity_graph
 
     try:
-        scenes = training_sequences(Dataset.open(dataset).scenes)
+        config = GraphConfig(
+            n_local=n_local, n_global=n_global, lam=lam, w_plus=w_plus, scale=scale,
+            walk_p=walk_p, walk_length=walk_length, negatives=negatives,
+            negative_power=negative_power, seed=seed,
+        )
+    except ValueError as e:
+        print(f"ERROR bad graph option: {e}")
+        return 1
+    if batch_size < 1 or (max_frames is not None and max_frames < 1):
+        print("ERROR --batch-size and --max-frames must be >= 1")
+        return 1
+    try:
+        scenes = training_sequences(Dataset.open(dataset).scenes, include_test)
         if not scenes:
-            print(f"ERROR {dataset}: no single_object scenes with frames to build a graph from")
+            print(f"ERROR {dataset}: no single_object training sequences with frames to "
+                  "build a graph from")
             return 1
         feat = make_featuriser(
             featuriser,
@@ -91,9 +123,6 @@ def graph(
         bars[stage].n = done
         bars[stage].refresh()
 
-    config = GraphConfig(
-        n_local=n_local, n_global=n_global, lam=lam, w_plus=w_plus, scale=scale, seed=seed
-    )
     result = build_similarity_graph(
         frames.features, frames.sequence, frames.names, frames.labels, frames.objects,
         config, featuriser, progress,
@@ -108,13 +137,17 @@ def graph(
     )
     if discover != "none":
         found = discover_classes(result.W, result.W_minus, discover, seed)
-        import dataclasses
-
         result = dataclasses.replace(result, classes=found.labels, classes_method=discover)
         if any(label is not None for label in frames.labels):
             print(f"{discover}: {agreement(found.labels, frames.labels)}")
         else:
             print(f"{discover}: {found.n_classes} classes found (no ground-truth categories)")
-    result.save(out)
+    result = dataclasses.replace(result, diagnostics=graph_diagnostics(result))
+    try:
+        result.save(out)
+    except OSError as e:
+        print(f"ERROR {out}: cannot write the graph ({e.strerror or e})")
+        return 1
     print(f"wrote {out}")
+    print(json.dumps({"graph": str(out), **result.diagnostics}, sort_keys=True))
     return 0

@@ -128,6 +128,14 @@ class Featuriser:
     def __call__(self, rgbs: Sequence[np.ndarray], masks: Sequence[np.ndarray]) -> np.ndarray:
         raise NotImplementedError
 
+    def featurise_frames(self, frames: Sequence[Frame]) -> np.ndarray:
+        """Features of whole frames; the default reads RGB and mask and calls ``self``.
+
+        Featurisers that need more of what the robot records (depth, intrinsics, pose)
+        override this.
+        """
+        return self([f.rgb() for f in frames], [f.mask() for f in frames])
+
 
 class RawFeaturiser(Featuriser):
     """Downscaled masked pixels (see the module docstring)."""
@@ -227,6 +235,7 @@ FEATURISERS: dict[str, str | Factory] = {
     "resnet50-imagenet": _make_resnet_imagenet,
     "masked-descriptor": "cadon_viz.graph.learned_features:make_masked_descriptor",
     "contrastive": "cadon_viz.graph.learned_features:make_contrastive",
+    "shape-colour": "cadon_viz.graph.shape_features:make_shape_colour",
 }
 """name -> factory, or ``"module:function"`` resolved on first use (keeps imports lazy)."""
 
@@ -278,9 +287,11 @@ class SequenceFeatures:
     objects: tuple[str | None, ...]
 
 
-def training_sequences(scenes: Sequence[Scene]) -> list[Scene]:
-    """The single-object scenes with at least one frame (one graph node each)."""
-    return [s for s in scenes if s.meta.kind == "single_object" and len(s) > 0]
+def training_sequences(scenes: Sequence[Scene], include_test: bool = False) -> list[Scene]:
+    """The single-object scenes of the training split with at least one frame (one graph
+    node each); ``include_test`` adds the test split's sequences too (for the app)."""
+    return [s for s in scenes if s.meta.kind == "single_object" and len(s) > 0
+            and (include_test or s.meta.split != "test")]
 
 
 def _spread(frames: Sequence[Frame], most: int | None) -> list[Frame]:
@@ -317,7 +328,7 @@ def featurise_sequences(
     chunks = []
     for s in range(0, len(todo), batch_size):
         batch = todo[s : s + batch_size]
-        chunks.append(featuriser([f.rgb() for _, f in batch], [f.mask() for _, f in batch]))
+        chunks.append(featuriser.featurise_frames([f for _, f in batch]))
         if progress is not None:
             progress(len(batch))
     first = [s.meta.objects[0] if s.meta.objects else None for s in scenes]

@@ -1,10 +1,13 @@
 """DON+Hard's projection net: frame features -> class embedding, trained on graph triplets.
 
-Each training step draws ``batch_size`` anchor sequences uniformly, a positive sequence per
-anchor from the graph walk (likely similar), a negative sequence from the dissimilar draw and
-the negative's confidence ``c(anchor, negative)``; then one random frame of each. The loss is
-the confidence-scaled triplet loss ``ReLU(||A - P|| - ||A - N|| + c M)``: a negative the graph
-is unsure about (small c) asks for little separation. Node embeddings are the (re-normalised)
+Each training step draws ``batch_size`` anchor sequences uniformly; a positive sequence per
+anchor, which is the anchor's own sequence with probability ``own_positive`` (another frame of
+it: the view changes, the object does not) and otherwise the end of a graph walk (likely
+similar), as RWS does both; a negative sequence from the walker's dissimilar draw with its loss
+weight ``c`` (the confidence for the complement draw, 1 for the confidence draw, which already
+drew in proportion to it); then one random frame of each. The loss is the weighted triplet
+loss ``ReLU(||A - P|| - ||A - N|| + c M)``: a negative the graph is unsure about asks for
+little separation. Node embeddings are the (re-normalised)
 mean of the frame embeddings of each sequence; K-means of those gives DON+Hard's classes.
 """
 
@@ -117,8 +120,9 @@ def train_projection(
     margin: float = 0.5,
     hidden: int = 128,
     out_dim: int = 32,
-    walk_length: int = 1,
+    walk_length: int | None = None,
     threads: int | None = 1,
+    own_positive: float = 0.5,
 ) -> ProjectionResult:
     """Trains a :class:`ProjectionNet` on graph triplets (see the module docstring).
 
@@ -135,10 +139,12 @@ def train_projection(
         margin: Triplet margin M.
         hidden: Hidden width.
         out_dim: Embedding dimension.
-        walk_length: Steps of the positive walk (ignored for a given walker).
+        walk_length: Steps of the positive walk (ignored for a given walker; default the
+            graph's configured length).
         threads: Torch intra-op threads while training (restored afterwards); the net is so
             small that one thread is fastest, many times so on a busy machine. ``None``
             keeps the current setting.
+        own_positive: Probability that a triplet's positive is the anchor's own sequence.
 
     Returns:
         The net and its node and frame embeddings.
@@ -148,14 +154,14 @@ def train_projection(
         torch.set_num_threads(threads)
     try:
         return _train(features, graph, frame_sequence, steps, seed, batch_size, lr, margin,
-                      hidden, out_dim, walk_length)
+                      hidden, out_dim, walk_length, own_positive)
     finally:
         torch.set_num_threads(previous)
 
 
 def _train(
     features, graph, frame_sequence, steps, seed, batch_size, lr, margin, hidden, out_dim,
-    walk_length,
+    walk_length, own_positive,
 ) -> ProjectionResult:
     walker = graph if isinstance(graph, GraphWalker) else graph.walker(length=walk_length)
     x = torch.from_numpy(np.ascontiguousarray(features, dtype=np.float32))
@@ -189,9 +195,10 @@ def _train(
     net.train()
     for step in range(steps):
         anchors = rng.integers(0, n, size=batch_size)
-        positives = walker.similar_many(anchors, rng)
+        own = rng.random(batch_size) < own_positive
+        positives = np.where(own, anchors, walker.similar_many(anchors, rng))
         negatives = walker.dissimilar_many(anchors, rng)
-        c = torch.from_numpy(walker.confidence[anchors, negatives].astype(np.float32))
+        c = torch.from_numpy(walker.negative_weight(anchors, negatives).astype(np.float32))
         a, p, q = (net(frames_of(nodes)) for nodes in (anchors, positives, negatives))
         loss = triplet_loss(a, p, q, c, margin)
         optimiser.zero_grad()

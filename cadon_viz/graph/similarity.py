@@ -8,17 +8,19 @@ Given per-frame features and the sequence of every frame:
 * **W-(i, j)**: the minimal sum of Euclidean distances between the local centroids of ``i``
   and ``j`` under a one-to-one (Hungarian) matching, divided by the number of matched pairs
   ``min(n_i, n_j)`` and by the feature dimension ``F``. ``W-(i, i) = 0``.
-* **W+(i, j)**: with ``h_i = H[i] / sum(H[i])`` the fraction of ``i``'s frames in each global
-  cluster, either
+* **W+(i, j)**: how many cross-sequence frame pairs fall in one global cluster. With
+  ``H[i, g]`` the number of ``i``'s frames in global cluster ``g``:
 
-  - ``"cooccurrence"`` (default): ``W+(i, j) = sum_g h_i[g] h_j[g]``, the probability that a
-    uniformly drawn frame of ``i`` and a uniformly drawn frame of ``j`` share a global cluster
-    (the fraction of frame pairs across the two sequences that do), or
-  - ``"intersection"``: ``W+(i, j) = sum_g min(h_i[g], h_j[g])``, the histogram intersection
-    (1 for identical cluster distributions).
+  - ``"count"`` (default, the paper's and RWS's definition): ``W+(i, j) = sum_g H[i, g]
+    H[j, g]``, the number of frame pairs (one frame of ``i``, one of ``j``) that share a
+    global cluster; lambda is added once per such pair;
+  - ``"cooccurrence"``: the same count divided by ``n_i n_j``, the fraction of those pairs
+    (in [0, 1]: with lambda = 0.1, ``lambda W+`` can never pass 0.1), or
+  - ``"intersection"``: ``sum_g min(h_i[g], h_j[g])`` with ``h_i = H[i] / n_i``, the
+    histogram intersection (in [0, 1]).
 
-  Both lie in [0, 1] and come from the ``n x N_g`` histograms, never a frames x frames matrix.
-  With ``GraphConfig.scale = "rms"`` (default) W- is measured after scaling all features
+  All come from the ``n x N_g`` histograms, never a frames x frames matrix.
+  With ``GraphConfig.scale = "rms"`` W- is measured after scaling all features
   by one global factor that gives them unit mean variance per dimension (see
   :class:`GraphConfig`); ``SimilarityGraph.feature_scale`` records the factor.
 * **W = max(lambda W+ - W-, 0)** off the diagonal, ``W(i, i) = 0`` (a walk should move).
@@ -37,53 +39,17 @@ import dataclasses
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
 
 from cadon_viz.graph.assignment import batched_min_assignment
+from cadon_viz.graph.config import GraphConfig, NegativeKind, WPlusKind
 from cadon_viz.graph.kmeans import Progress, global_kmeans, local_kmeans
 
 if TYPE_CHECKING:
     from cadon_viz.graph.walks import GraphWalker
-
-WPlusKind = Literal["cooccurrence", "intersection"]
-ScaleKind = Literal["rms", "none"]
-
-
-@dataclass(frozen=True)
-class GraphConfig:
-    """Parameters of the graph build.
-
-    Attributes:
-        n_local: Local clusters per sequence (N_l).
-        n_global: Global clusters over all frames (N_g), capped by the number of frames.
-        lam: Weight lambda of W+ in ``W = max(lambda W+ - W-, 0)``.
-        w_plus: Definition of W+ (see the module docstring).
-        scale: ``"rms"`` measures W- on features scaled by one global factor ``s`` that
-            gives them unit mean variance per dimension (``s = 1 / sqrt(mean_f var_f)``), so
-            that ``lam`` means the same for raw pixels in [0, 1] and ResNet activations in
-            the tens; ``"none"`` uses the features as they are. K-means and W+ do not depend
-            on a global scale; W- is linear in it, so this simply multiplies W- by ``s``.
-        seed: Seed of every random choice.
-        local_iters: Maximum Lloyd iterations of the local K-means.
-        global_sample_factor: Global K-means subsample is ``factor * N_g`` frames.
-        global_sample_iters: Lloyd iterations on that subsample.
-        global_full_iters: Lloyd updates over all frames afterwards.
-    """
-
-    n_local: int = 5
-    n_global: int = 300
-    lam: float = 0.1
-    w_plus: WPlusKind = "cooccurrence"
-    scale: ScaleKind = "rms"
-    seed: int = 0
-    local_iters: int = 20
-    global_sample_factor: int = 16
-    global_sample_iters: int = 20
-    global_full_iters: int = 1
-
 
 def centroid_distances(centroids: np.ndarray) -> np.ndarray:
     """Euclidean distances between all local centroids, ``(n, k, F) -> (n, n, k, k)``.
@@ -122,18 +88,21 @@ def w_minus(centroids: np.ndarray, counts: np.ndarray, chunk: int = 1 << 16) -> 
     return out + out.T
 
 
-def w_plus(histograms: np.ndarray, kind: WPlusKind = "cooccurrence") -> np.ndarray:
+def w_plus(histograms: np.ndarray, kind: WPlusKind = "count") -> np.ndarray:
     """W+ from per-node global-cluster histograms (see the module docstring).
 
     Args:
         histograms: ``(n, N_g)`` frame counts per node and global cluster.
-        kind: ``"cooccurrence"`` or ``"intersection"``.
+        kind: ``"count"``, ``"cooccurrence"`` or ``"intersection"``.
 
     Returns:
-        ``(n, n)`` float64 symmetric, values in [0, 1] (diagonal included as computed).
+        ``(n, n)`` float64 symmetric (diagonal included as computed): frame-pair counts for
+        ``"count"``, values in [0, 1] otherwise.
     """
-    h = np.asarray(histograms, dtype=np.float64)
-    h = h / np.maximum(h.sum(1, keepdims=True), 1e-300)
+    counts = np.asarray(histograms, dtype=np.float64)
+    if kind == "count":
+        return counts @ counts.T
+    h = counts / np.maximum(counts.sum(1, keepdims=True), 1e-300)
     if kind == "cooccurrence":
         return h @ h.T
     if kind == "intersection":
@@ -142,7 +111,7 @@ def w_plus(histograms: np.ndarray, kind: WPlusKind = "cooccurrence") -> np.ndarr
         for s in range(0, len(h), step):
             out[s : s + step] = np.minimum(h[s : s + step, None, :], h[None, :, :]).sum(-1)
         return out
-    raise ValueError(f"unknown W+ kind {kind!r} (cooccurrence or intersection)")
+    raise ValueError(f"unknown W+ kind {kind!r} (count, cooccurrence or intersection)")
 
 
 def combine(wp: np.ndarray, wm: np.ndarray, lam: float = 0.1) -> np.ndarray:
@@ -195,6 +164,7 @@ class SimilarityGraph:
         classes_method: How ``classes`` were obtained ("" if none).
         feature_scale: Global factor applied to the features for W- (1 for ``scale="none"``);
             ``local_centroids`` are in the unscaled feature space.
+        diagnostics: Figures measured on the graph (see ``diagnostics.py``), or ``None``.
     """
 
     names: tuple[str, ...]
@@ -215,15 +185,17 @@ class SimilarityGraph:
     classes: np.ndarray | None = None
     classes_method: str = ""
     feature_scale: float = 1.0
+    diagnostics: dict | None = None
 
     def __len__(self) -> int:
         return len(self.names)
 
-    def walker(self, p: float = 0.5, length: int = 1) -> GraphWalker:
-        """A :class:`cadon_viz.graph.walks.GraphWalker` on this graph."""
+    def walker(self, p: float | None = None, length: int | None = None,
+               negatives: NegativeKind | None = None) -> GraphWalker:
+        """A :class:`cadon_viz.graph.walks.GraphWalker`; unset options from ``config``."""
         from cadon_viz.graph.walks import GraphWalker
 
-        return GraphWalker.from_graph(self, p=p, length=length)
+        return GraphWalker.from_graph(self, p=p, length=length, negatives=negatives)
 
     def save(self, path) -> None:
         """Writes the graph to ``path`` (.npz) atomically (temp file, then rename)."""
@@ -252,7 +224,7 @@ def build_similarity_graph(
     names: Sequence[str] | None = None,
     labels: Sequence[str | None] | None = None,
     objects: Sequence[str | None] | None = None,
-    config: GraphConfig = GraphConfig(),
+    config: GraphConfig | None = None,
     featuriser: str = "",
     progress: Progress | None = None,
 ) -> SimilarityGraph:
@@ -265,7 +237,7 @@ def build_similarity_graph(
         names: ``n`` node names (default ``"0", "1", ...``).
         labels: Optional ground-truth category per node.
         objects: Optional ground-truth object instance per node.
-        config: Build parameters.
+        config: Build parameters (default :class:`GraphConfig`).
         featuriser: Recorded in the graph.
         progress: Optional ``(stage, done, total)`` callback.
 
@@ -291,7 +263,7 @@ def build_similarity_graph(
     for what, seq in (("labels", labels), ("objects", objects)):
         if seq is not None and len(seq) != n:
             raise ValueError(f"{what} has {len(seq)} entries for {n} nodes")
-    cfg = config
+    cfg = GraphConfig() if config is None else config
     centroids, counts = local_kmeans(
         features, sequence, n, cfg.n_local, cfg.local_iters, cfg.seed, progress=progress
     )

@@ -25,8 +25,11 @@ _ARRAYS = (
 _REQUIRED = ("format_version", "names", "config", "featuriser", *_ARRAYS)
 
 
-class GraphFileError(Exception):
-    """A graph file that cannot be read; the message starts with its path."""
+class GraphFileError(ValueError):
+    """A graph file that cannot be read; the message starts with its path.
+
+    A ``ValueError``, so commands that report bad input values report it the same way.
+    """
 
     def __init__(self, path: Path | str, reason: str):
         self.path = Path(path)
@@ -69,6 +72,7 @@ def save_graph(graph: SimilarityGraph, path: Path | str) -> None:
         classes=np.zeros(0, np.int64) if graph.classes is None else np.asarray(graph.classes),
         classes_method=np.array(graph.classes_method),
         feature_scale=np.array(float(graph.feature_scale)),
+        diagnostics=np.array(json.dumps(graph.diagnostics or {}, sort_keys=True)),
     )
     buffer = io.BytesIO()
     np.savez(buffer, **payload)
@@ -124,7 +128,7 @@ def load_graph(path: Path | str) -> SimilarityGraph:
         _check_shape(path, "classes", classes, (n,))
     try:
         config = GraphConfig(**json.loads(str(data["config"])))
-    except (TypeError, ValueError) as e:
+    except (TypeError, ValueError, AttributeError) as e:
         raise GraphFileError(path, f"bad config ({e})") from None
     return SimilarityGraph(
         names=names,
@@ -138,4 +142,17 @@ def load_graph(path: Path | str) -> SimilarityGraph:
         classes=classes.astype(np.int64) if classes.size else None,
         classes_method=str(data.get("classes_method", np.array(""))),
         feature_scale=float(data.get("feature_scale", np.array(1.0))),
+        diagnostics=_diagnostics_in(data, path),
     )
+
+
+def _diagnostics_in(data: dict, path: Path) -> dict | None:
+    if "diagnostics" not in data:
+        return None
+    try:
+        value = json.loads(str(data["diagnostics"]))
+    except ValueError as e:
+        raise GraphFileError(path, f"bad diagnostics ({e})") from None
+    if not isinstance(value, dict):
+        raise GraphFileError(path, "diagnostics must be a JSON object")
+    return value or None

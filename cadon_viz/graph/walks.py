@@ -2,22 +2,27 @@
 
 **Similar** (probability ``p``): a walk of ``length`` steps from the anchor with the
 transition matrix ``P = W / rowsum(W)``. A node whose row of W is all zero (no neighbour is
-similar enough) moves uniformly to any *other* node, so the walk never gets stuck; with a
-single node it stays put. After several steps the walk may come back to the anchor, which is
-the most similar sequence of all; callers that need another sequence can reject that case.
+similar enough) stays where it is, as in RWS: the most similar sequence of a sequence
+without neighbours is itself. After several steps the walk may come back to the anchor;
+callers that need another sequence can reject that case.
 
-**Dissimilar** (probability ``1 - p``): one node ``j != anchor`` drawn with probability
-proportional to the confidence ``c(anchor, j)``, the min-max normalised W- (uniform over the
-others if that row is all zero). Why W- and not ``1 - P``: ``P`` is sparse, so ``1 - P`` is
-nearly 1 for almost every node and would draw nearly uniform negatives, similar ones
-included; ``c`` is large exactly for the pairs whose local centroids are far apart, and it is
-also the weight the training losses put on such a negative, so the pairs that would count
-most are the ones drawn most. The pair with the smallest W- has ``c = 0`` and is never drawn.
+**Dissimilar** (probability ``1 - p``): one node ``j != anchor``, drawn by one of two rules:
 
-Every sample returns the node, ``c(anchor, node)`` and which branch produced it. Draws come
-from a ``numpy.random.Generator`` only, so a seed fixes them. :meth:`GraphWalker.distribution`
-gives the exact output distribution of :meth:`GraphWalker.sample`, which the tests check the
-sampler against.
+* ``"confidence"`` (default): in proportion to ``c(anchor, j)^gamma``, a power of the
+  confidence (the min-max normalised W-; uniform over the others if that row is all zero).
+  ``gamma = 1`` draws in proportion to c; a larger ``gamma`` leans the draw towards the
+  pairs the graph is surest about. The pair with the smallest W- has ``c = 0`` and is
+  never drawn. The confidence enters through the draw, so
+  the draw's loss weight is 1: in expectation the same as a uniform draw weighted by ``c``.
+* ``"complement"``: in proportion to ``1 - P^L(anchor, j)``, the paper's ``1 - p`` (RWS
+  draws from rows of ``1 - P^3``), with the loss weight ``c(anchor, j)``. Where P is sparse,
+  ``1 - P^L`` is nearly 1 for almost every node, so this draw is close to uniform.
+
+Every sample returns the node, its loss weight (``c(anchor, node)`` for the similar branch
+and the complement draw, 1 for the confidence draw) and which branch produced it. Draws
+come from a ``numpy.random.Generator`` only, so a seed fixes them.
+:meth:`GraphWalker.distribution` gives the exact output distribution of
+:meth:`GraphWalker.sample`, which the tests check the sampler against.
 """
 
 from __future__ import annotations
@@ -50,14 +55,14 @@ def _row_normalise(weights: np.ndarray, zero_rows: Literal["uniform", "self"]) -
 
 
 def transition_matrix(
-    W: np.ndarray, zero_rows: Literal["uniform", "self"] = "uniform"
+    W: np.ndarray, zero_rows: Literal["uniform", "self"] = "self"
 ) -> np.ndarray:
     """Row-stochastic transition matrix of the similar walk.
 
     Args:
         W: ``(n, n)`` non-negative weights; the diagonal is ignored.
-        zero_rows: For a row without weight: ``"uniform"`` over the other nodes (self when
-            ``n = 1``) or ``"self"`` (stay).
+        zero_rows: For a row without weight: ``"self"`` (stay, the default) or
+            ``"uniform"`` over the other nodes (self when ``n = 1``).
 
     Returns:
         ``(n, n)`` float64, rows summing to 1.
@@ -65,9 +70,18 @@ def transition_matrix(
     return _row_normalise(W, zero_rows)
 
 
-def dissimilar_matrix(confidence: np.ndarray) -> np.ndarray:
-    """Row-stochastic distribution of the dissimilar draw: ``Q[a, j] ~ c(a, j)``, ``j != a``."""
-    return _row_normalise(confidence, "uniform")
+def dissimilar_matrix(confidence: np.ndarray, power: float = 1.0) -> np.ndarray:
+    """Row-stochastic dissimilar draw ``Q[a, j] ~ c(a, j)^power``, ``j != a``."""
+    c = np.asarray(confidence, dtype=np.float64)
+    if power <= 0 or not np.isfinite(power):
+        raise ValueError(f"the confidence power must be finite and > 0, got {power}")
+    return _row_normalise(np.power(np.clip(c, 0.0, None), power), "uniform")
+
+
+def complement_matrix(walk: np.ndarray) -> np.ndarray:
+    """Row-stochastic ``Q[a, j] ~ 1 - P^L(a, j)``, ``j != a`` (``walk`` is ``P^L``)."""
+    return _row_normalise(np.clip(1.0 - np.asarray(walk, dtype=np.float64), 0.0, 1.0),
+                          "uniform")
 
 
 def _draw(cdf: np.ndarray, rows: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -82,7 +96,7 @@ def _cdf(prob: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class WalkSample:
-    """One draw: the sampled node, ``c(anchor, node)`` and whether it came from the walk."""
+    """One draw: the sampled node, its loss weight and whether it came from the walk."""
 
     node: int
     confidence: float
@@ -99,6 +113,8 @@ class GraphWalker:
         confidence: ``(n, n)`` confidence c.
         p: Probability of the similar branch.
         length: Walk length L (>= 1).
+        negatives: Rule of the dissimilar draw, ``"confidence"`` or ``"complement"``.
+        negative_power: ``gamma`` of the confidence draw.
     """
 
     transition: np.ndarray
@@ -106,25 +122,44 @@ class GraphWalker:
     confidence: np.ndarray
     p: float = 0.5
     length: int = 1
+    negatives: Literal["confidence", "complement"] = "confidence"
+    negative_power: float = 1.0
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.p <= 1.0:
             raise ValueError(f"p must lie in [0, 1], got {self.p}")
         if self.length < 1:
             raise ValueError(f"length must be >= 1, got {self.length}")
+        if self.negatives not in ("confidence", "complement"):
+            raise ValueError(f"negatives must be confidence or complement, got "
+                             f"{self.negatives!r}")
 
     @staticmethod
     def from_weights(
-        W: np.ndarray, confidence: np.ndarray, p: float = 0.5, length: int = 1
+        W: np.ndarray, confidence: np.ndarray, p: float = 0.5, length: int = 1,
+        negatives: Literal["confidence", "complement"] = "confidence",
+        negative_power: float = 1.0,
     ) -> GraphWalker:
         """Walker from a weight matrix and a confidence matrix."""
         c = np.asarray(confidence, dtype=np.float64)
-        return GraphWalker(transition_matrix(W), dissimilar_matrix(c), c, p, length)
+        P = transition_matrix(W)
+        if negatives == "complement":
+            Q = complement_matrix(np.linalg.matrix_power(P, max(1, length)))
+        else:
+            Q = dissimilar_matrix(c, negative_power)
+        return GraphWalker(P, Q, c, p, length, negatives, negative_power)
 
     @staticmethod
-    def from_graph(graph: SimilarityGraph, p: float = 0.5, length: int = 1) -> GraphWalker:
-        """Walker on a :class:`SimilarityGraph`."""
-        return GraphWalker.from_weights(graph.W, graph.confidence, p, length)
+    def from_graph(graph: SimilarityGraph, p: float | None = None, length: int | None = None,
+                   negatives: Literal["confidence", "complement"] | None = None
+                   ) -> GraphWalker:
+        """Walker on a :class:`SimilarityGraph`; unset options come from ``graph.config``."""
+        cfg = graph.config
+        return GraphWalker.from_weights(
+            graph.W, graph.confidence, cfg.walk_p if p is None else p,
+            cfg.walk_length if length is None else length,
+            cfg.negatives if negatives is None else negatives, cfg.negative_power,
+        )
 
     @property
     def n(self) -> int:
@@ -137,6 +172,12 @@ class GraphWalker:
     def distribution(self, anchor: int) -> np.ndarray:
         """Exact probabilities of the nodes :meth:`sample` returns for ``anchor``."""
         return self.p * self.walk_matrix()[anchor] + (1 - self.p) * self.negative[anchor]
+
+    def negative_weight(self, anchors: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+        """Loss weight of dissimilar draws: 1 for ``"confidence"`` (c was the draw), else c."""
+        if self.negatives == "confidence":
+            return np.ones(len(np.asarray(nodes)))
+        return self.confidence[np.asarray(anchors), np.asarray(nodes)]
 
     def similar_many(self, anchors: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """End nodes of one ``length``-step walk from each anchor."""
@@ -157,16 +198,18 @@ class GraphWalker:
         """Vectorised :meth:`sample`.
 
         Returns:
-            ``(nodes (m,) int64, confidence (m,) float64, similar (m,) bool)``.
+            ``(nodes (m,) int64, weight (m,) float64, similar (m,) bool)``.
         """
         anchors = np.asarray(anchors, dtype=np.int64)
         similar = rng.random(len(anchors)) < self.p
         nodes = np.where(
             similar, self.similar_many(anchors, rng), self.dissimilar_many(anchors, rng)
         )
-        return nodes, self.confidence[anchors, nodes], similar
+        weight = np.where(similar, self.confidence[anchors, nodes],
+                          self.negative_weight(anchors, nodes))
+        return nodes, weight, similar
 
     def sample(self, anchor: int, rng: np.random.Generator) -> WalkSample:
         """With probability ``p`` a walked (similar) node, else a dissimilar one."""
-        nodes, conf, similar = self.sample_many(np.array([anchor]), rng)
-        return WalkSample(int(nodes[0]), float(conf[0]), bool(similar[0]))
+        nodes, weight, similar = self.sample_many(np.array([anchor]), rng)
+        return WalkSample(int(nodes[0]), float(weight[0]), bool(similar[0]))

@@ -11,7 +11,8 @@ terms between images of *different* sequences:
 * ``don-gt``: the same with ground-truth categories as classes.
 * ``don-soft``: anchor frames A, P of one sequence and a frame N of a negative
   sequence drawn from the graph; loss ``L_match(A,P) + L_nonmatch(A,P) +
-  c * L_nonmatch(A,N)`` with ``c`` the graph's confidence of the pair.
+  c * L_nonmatch(A,N)`` with ``c`` the draw's weight: the confidence of the pair, or 1 when
+  the negative was drawn in proportion to (a power of) the confidence already.
 * ``don-soft-gt``: negatives drawn uniformly, ``c = 1`` when the ground-truth
   categories differ and 0 when they agree.
 """
@@ -232,7 +233,7 @@ def graph_classes(context: VariantContext, scenes) -> SequenceClasses:
         sequence = np.repeat(np.arange(len(graph.names)), graph.local_centroids.shape[1])
         features, sequence = features[valid], sequence[valid]
     result = train_projection(features, graph, sequence, steps=cfg.projection_steps,
-                              seed=context.config.seed)
+                              seed=context.config.seed, own_positive=cfg.own_positive)
     node_classes = kmeans_classes(result.node_embeddings, cfg.classes, seed=context.config.seed)
     classes = node_classes[setup.node_of_scene]
     log.info("DON+Hard: %d classes over %d sequences: %s", len(set(classes.tolist())),
@@ -241,19 +242,22 @@ def graph_classes(context: VariantContext, scenes) -> SequenceClasses:
 
 
 def graph_negatives(context: VariantContext, scenes):
-    """DON+Soft's negative draw: a walk on the graph, weighted by its confidence."""
+    """DON+Soft's negative draw from the graph's walker, with the draw's loss weight.
+
+    The walker's settings (``class_aware.graph``: the share ``walk_p`` of similar-walk
+    negatives, the dissimilar rule and its power) decide the draw; the weight is ``c`` for a
+    walked node or a complement draw and 1 for a confidence draw (see ``graph/walks.py``).
+    """
     setup = _graph(context, scenes)
-    cfg = context.config.class_aware
-    walker = setup.graph.walker(p=cfg.walk_p, length=cfg.walk_length)
-    conf = setup.graph.confidence
+    walker = setup.graph.walker()
 
     def negative(scene: int, rng: np.random.Generator) -> tuple[int, float]:
         anchor = int(setup.node_of_scene[scene])
         for _ in range(32):  # nodes outside the training set, or the anchor itself, redraw
-            node = walker.sample(anchor, rng).node
-            other = int(setup.scene_of_node[node])
+            drawn = walker.sample(anchor, rng)
+            other = int(setup.scene_of_node[drawn.node])
             if other >= 0 and other != scene:
-                return other, float(conf[anchor, node])
+                return other, drawn.confidence
         return scene, 0.0
 
     negative.graph = setup.graph  # type: ignore[attr-defined]  (logged by the loop)

@@ -6,12 +6,15 @@ Kept import-light: :class:`ClassAwareConfig` is part of the training configurati
 
 from __future__ import annotations
 
+import json
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from cadon_viz.graph.config import GraphConfig
 
 if TYPE_CHECKING:
     from cadon_viz.data import Scene
@@ -28,20 +31,34 @@ class ClassAwareConfig:
         featuriser: Frame featuriser of the similarity graph (see ``cadon-viz graph --help``).
         featuriser_weights: Weights file for featurisers that take one.
         max_frames: Frames featurised per sequence (evenly spread).
-        classes: K, the number of classes DON+Hard's K-means forms.
+        classes: K, the number of classes DON+Hard's K-means forms (the protocol uses the
+            number of categories).
         projection_steps: Training steps of DON+Hard's projection net.
-        walk_p: Probability that DON+Soft's negative comes from the similar walk
-            (else from the confidence-weighted dissimilar draw).
-        walk_length: Steps of the similar walk.
+        own_positive: Share of DON+Hard's projection-net triplets whose positive is another
+            frame of the anchor's own sequence (the rest walk the graph).
+        graph: The similarity graph's build and walk parameters (lambda, N_l, N_g, the W+
+            kind, the walk's p and length, the negative draw); the seed is the run's.
     """
 
-    featuriser: str = "resnet50-random"
+    featuriser: str = "shape-colour"
     featuriser_weights: Path | None = None
     max_frames: int | None = 50
     classes: int = 2
     projection_steps: int = 500
-    walk_p: float = 0.5
-    walk_length: int = 1
+    own_positive: float = 0.5
+    graph: GraphConfig = field(default_factory=GraphConfig)
+
+    def __post_init__(self) -> None:
+        if self.classes < 1:
+            raise ValueError(f"class_aware.classes must be >= 1, got {self.classes}")
+        if self.projection_steps < 1:
+            raise ValueError(
+                f"class_aware.projection_steps must be >= 1, got {self.projection_steps}")
+        if not 0.0 <= self.own_positive <= 1.0:
+            raise ValueError(f"class_aware.own_positive must lie in [0, 1], got "
+                             f"{self.own_positive}")
+        if self.max_frames is not None and self.max_frames < 1:
+            raise ValueError(f"class_aware.max_frames must be >= 1, got {self.max_frames}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,20 +90,38 @@ def _align(graph: SimilarityGraph, scenes: list[Scene], source: str) -> Training
     return TrainingGraph(graph, node_of_scene, scene_of_node)
 
 
+def with_diagnostics(graph: SimilarityGraph) -> SimilarityGraph:
+    """The graph with classes found without K (Louvain) and its diagnostics recorded.
+
+    Ground-truth categories, where scenes carry them, enter only the diagnostics (a report).
+    """
+    from cadon_viz.graph.classes import discover_classes
+    from cadon_viz.graph.diagnostics import graph_diagnostics
+
+    found = discover_classes(graph.W, graph.W_minus, "louvain", graph.config.seed)
+    graph = replace(graph, classes=found.labels, classes_method="louvain")
+    return replace(graph, diagnostics=graph_diagnostics(graph))
+
+
 def training_graph(
     scenes: list[Scene], config: ClassAwareConfig, graph_path: Path | None, seed: int,
     save_to: Path | None = None, device: str = "cpu",
 ) -> TrainingGraph:
     """Loads ``graph_path``, or builds the graph of ``scenes`` (and saves it to ``save_to``)."""
-    from cadon_viz.graph.similarity import GraphConfig, SimilarityGraph, build_similarity_graph
+    from cadon_viz.graph.similarity import SimilarityGraph, build_similarity_graph
 
     if graph_path is not None:
         return _align(SimilarityGraph.load(graph_path), scenes, str(graph_path))
+    wanted = replace(config.graph, seed=seed)
     if save_to is not None and Path(save_to).is_file():
-        try:  # a resumed run reuses the graph it built before
-            return _align(SimilarityGraph.load(save_to), scenes, str(save_to))
+        try:  # a resumed run reuses the graph it built before, if built the same way
+            kept = SimilarityGraph.load(save_to)
+            if kept.config == wanted and kept.featuriser == config.featuriser:
+                return _align(kept, scenes, str(save_to))
+            log.info("rebuilding %s: it was built with other settings", save_to)
         except ValueError:
-            log.info("rebuilding %s: it does not cover the training sequences", save_to)
+            log.info("rebuilding %s: it is unreadable or does not cover the training "
+                     "sequences", save_to)
     from cadon_viz.graph.features import FeaturiserConfig, featurise_sequences, make_featuriser
 
     featuriser = make_featuriser(
@@ -98,8 +133,10 @@ def training_graph(
     feats = featurise_sequences(scenes, featuriser, max_frames=config.max_frames)
     graph = build_similarity_graph(
         feats.features, feats.sequence, feats.names, feats.labels, feats.objects,
-        GraphConfig(seed=seed), featuriser=config.featuriser,
+        wanted, featuriser=config.featuriser,
     )
+    graph = with_diagnostics(graph)
+    log.info("graph: %s", json.dumps(graph.diagnostics, sort_keys=True))
     if save_to is not None:
         graph.save(save_to)
     aligned = _align(graph, scenes, "built graph")
