@@ -3,6 +3,11 @@
 Each command function lives in the ``commands`` module of its stage and keeps
 heavy imports (torch, open3d, pybullet, viser) inside its body, so ``--help``
 stays fast.
+
+Whatever a command raises that the user can fix (a :class:`cadon_viz.errors.UserError`,
+an option out of range while the options are read, an operating-system error such as a
+read-only folder) is printed as one ``ERROR <file or option>: <reason>`` line with exit
+status 1; Ctrl+C prints one line with status 130.
 """
 
 from __future__ import annotations
@@ -14,6 +19,8 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import tyro
+
+from cadon_viz.errors import UserError, os_error_message
 
 # name -> "module:function"; nested groups (``cadon-viz eval ...``) are dicts.
 COMMANDS: dict[str, Any] = {
@@ -66,12 +73,25 @@ def _run(table: dict[str, Any], prog: str, args: Sequence[str] | None) -> Any:
         description = "Command groups: " + ", ".join(
             f"{prog} {g} {{{','.join(sub)}}}" for g, sub in groups.items()
         )
-    result = tyro.extras.subcommand_cli_from_dict(
-        leaves, prog=prog, description=description, args=args
-    )
+    try:
+        result = tyro.extras.subcommand_cli_from_dict(
+            leaves, prog=prog, description=description, args=args
+        )
+    except UserError as e:
+        _fail(str(e))
+    except OSError as e:
+        _fail(os_error_message(e))
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        sys.exit(130)
     if isinstance(result, int):
         sys.exit(result)
     return result
+
+
+def _fail(message: str) -> None:
+    print(f"ERROR {message}")
+    sys.exit(1)
 
 
 def main(args: Sequence[str] | None = None) -> Any:

@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from cadon_viz.errors import UserError
+
 
 @dataclass(frozen=True)
 class Problem:
@@ -22,7 +24,7 @@ class Problem:
         return f"{self.path}: {self.reason}"
 
 
-class DatasetError(Exception):
+class DatasetError(UserError):
     """Raised for any unreadable, missing or malformed dataset file.
 
     The message always starts with the offending path, so a user knows which

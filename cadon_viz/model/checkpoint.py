@@ -19,13 +19,14 @@ from safetensors.torch import load as st_load
 from safetensors.torch import save as st_save
 
 from cadon_viz.data.layout import atomic_write_bytes, atomic_write_text
+from cadon_viz.errors import UserError
 
 FORMAT = "cadon-viz-checkpoint"
 VERSION = 1
 _STEP_RE = re.compile(r"^step_(\d+)\.json$")
 
 
-class CheckpointError(Exception):
+class CheckpointError(UserError):
     """A checkpoint file is missing, unreadable or inconsistent; the message names it."""
 
 
@@ -47,9 +48,39 @@ def _read_tensors(path: Path) -> dict[str, torch.Tensor]:
     if not path.is_file():
         raise CheckpointError(f"{path}: checkpoint file is missing")
     try:
-        return st_load(path.read_bytes())
+        tensors = st_load(path.read_bytes())
     except Exception as e:  # noqa: BLE001 - any decoding failure means a bad file
         raise CheckpointError(f"{path}: not a readable safetensors file ({e})") from None
+    bad = non_finite(tensors)
+    if bad:
+        name, count, total = bad
+        raise CheckpointError(f"{path}: tensor {name!r} holds NaN or inf ({count} of {total} "
+                              f"values); the weights are unusable")
+    return tensors
+
+
+def non_finite(tensors: dict[str, torch.Tensor]) -> tuple[str, int, int] | None:
+    """The first floating-point tensor holding NaN or inf, as ``(name, how many, of how
+    many values)``; None when every value is finite."""
+    for name, value in tensors.items():
+        if value.is_floating_point():
+            finite = torch.isfinite(value)
+            if not bool(finite.all()):
+                return name, int((~finite).sum()), value.numel()
+    return None
+
+
+def shape_mismatch(found: dict[str, torch.Tensor], wanted: dict[str, torch.Tensor]
+                   ) -> list[str]:
+    """What keeps ``found`` weights from loading into a network whose state is ``wanted``:
+    one phrase per missing, unexpected or wrongly shaped tensor (empty when they fit)."""
+    problems = [
+        f"tensor {k!r} has shape {tuple(v.shape)}, the network's is {tuple(wanted[k].shape)}"
+        for k, v in found.items() if k in wanted and v.shape != wanted[k].shape
+    ]
+    problems += [f"tensor {k!r} is missing" for k in wanted if k not in found]
+    problems += [f"tensor {k!r} is not part of the network" for k in found if k not in wanted]
+    return problems
 
 
 # --------------------------------------------------------------------------- optimizer state

@@ -15,7 +15,12 @@ import numpy as np
 import torch
 
 from cadon_viz.geometry import backproject, transform_points, valid_depth
-from cadon_viz.model.checkpoint import load_checkpoint, resolve_model_path
+from cadon_viz.model.checkpoint import (
+    CheckpointError,
+    load_checkpoint,
+    resolve_model_path,
+    shape_mismatch,
+)
 from cadon_viz.model.network import DenseObjectNet, NetworkConfig
 
 
@@ -27,6 +32,17 @@ def network_config_from_dict(data: dict[str, Any]) -> NetworkConfig:
         imagenet=False,
         weights_path=None,
     )
+
+
+def _network_for(meta: dict[str, Any], stem: Path) -> DenseObjectNet:
+    """The untrained network a checkpoint record describes (CheckpointError if none)."""
+    record = meta.get("network", {})
+    try:
+        if not isinstance(record, dict):
+            raise TypeError("'network' must be a mapping")
+        return DenseObjectNet(network_config_from_dict(record))
+    except (TypeError, ValueError) as e:
+        raise CheckpointError(f"{stem}.json: bad network description ({e})") from None
 
 
 @dataclass(frozen=True, eq=False)
@@ -55,11 +71,23 @@ class DescriptorModel:
 
     @staticmethod
     def load(path: Path | str, device: str | torch.device | None = None) -> DescriptorModel:
-        """Loads a checkpoint (file, stem or run folder) for inference."""
+        """Loads a checkpoint (file, stem or run folder) for inference.
+
+        Raises:
+            CheckpointError: naming the file when it is missing, unreadable, holds
+                non-finite weights, or its weights do not fit the network its JSON describes.
+        """
         device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
-        weights, meta, _ = load_checkpoint(resolve_model_path(Path(path)))
-        config = network_config_from_dict(meta.get("network", {}))
-        network = DenseObjectNet(config)
+        stem = resolve_model_path(Path(path))
+        weights, meta, _ = load_checkpoint(stem)
+        network = _network_for(meta, stem)
+        problems = shape_mismatch(weights, network.state_dict())
+        if problems:
+            more = f" (and {len(problems) - 3} more)" if len(problems) > 3 else ""
+            raise CheckpointError(
+                f"{stem}.safetensors: weights do not fit the {network.config.backbone} network "
+                f"with D={network.config.descriptor_dim} that {stem.name}.json describes: "
+                + "; ".join(problems[:3]) + more)
         network.load_state_dict(weights)
         return DescriptorModel.wrap(network, device, meta)
 

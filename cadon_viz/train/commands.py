@@ -35,17 +35,19 @@ def train(
     """
     import logging
 
-    from cadon_viz.data import DatasetError
-    from cadon_viz.model.checkpoint import CheckpointError
+    from cadon_viz.errors import writable_dir, writable_file
     from cadon_viz.train.loop import run_training
 
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    writable_dir(out)  # every problem below is a UserError: one ERROR line (cadon_viz.cli)
+    if rerun is not None:
+        writable_file(rerun, "--rerun")
     try:
         result = run_training(
             dataset, out, variant, config, rerun=rerun, rerun_live=rerun_live,
             progress=not no_progress,
         )
-    except (DatasetError, CheckpointError, ValueError, FileNotFoundError) as e:
+    except ValueError as e:  # settings the variants reject (graph, class count)
         print(f"ERROR {e}")
         return 1
     if result.start_step >= result.final_step and result.start_step > 0:

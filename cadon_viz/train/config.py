@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from cadon_viz.errors import OptionError, at_least
 from cadon_viz.model.augment import AugmentConfig
 from cadon_viz.model.correspondences import SamplingConfig
 from cadon_viz.model.network import NetworkConfig
@@ -71,12 +72,18 @@ class TrainConfig:
     augmentation: AugmentConfig = field(default_factory=AugmentConfig)
 
     def __post_init__(self) -> None:
+        """Raises :class:`OptionError` (a ValueError) naming the option out of range."""
         for name in ("iterations", "batch_size", "lr_decay_every", "checkpoint_every",
                      "log_every", "image_log_every"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+            at_least(f"--{name.replace('_', '-')}", getattr(self, name), 1)
         if (self.height is None) != (self.width is None):
-            raise ValueError("give both height and width, or neither")
+            given, missing = ("--height", "--width") if self.width is None else (
+                "--width", "--height")
+            raise OptionError(given, f"needs {missing} too (give both, or neither for the "
+                                     f"dataset's own size)")
+        for name in ("height", "width"):
+            if getattr(self, name) is not None:
+                at_least(f"--{name}", getattr(self, name), 8)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able form (paths as strings)."""

@@ -149,15 +149,24 @@ def training_scenes(dataset: Dataset) -> list[Scene]:
     """The training-split single-object sequences; every scene if there are no sequences.
 
     Raises:
-        DatasetError: when every sequence is held out (``split: test``).
+        DatasetError: when every sequence is held out (``split: test``) or has no frame.
     """
     if not dataset.by_kind("single_object"):
         return list(dataset.scenes)
     train = dataset.training_sequences()
     if not train:
-        raise DatasetError(dataset.root, "every single-object sequence is in the test split; "
-                                         "nothing to train on")
+        raise DatasetError(dataset.root, _no_training_reason(dataset))
     return train
+
+
+def _no_training_reason(dataset: Dataset) -> str:
+    """Why a dataset with single-object sequences has none to train on."""
+    in_train = [s for s in dataset.by_kind("single_object") if s.meta.split == "train"]
+    if not in_train:
+        return "every single-object sequence is in the test split; nothing to train on"
+    names = ", ".join(s.name for s in in_train[:3]) + (", ..." if len(in_train) > 3 else "")
+    return (f"no training sequence has a frame (pose_data.yaml lists none in {names}); "
+            f"nothing to train on")
 
 
 class DonSampler:
