@@ -44,24 +44,25 @@ def correspondence(
     """
     import json
 
-    from cadon_viz.data import Dataset, DatasetError
+    from cadon_viz.data import Dataset
     from cadon_viz.data.layout import atomic_write_text
+    from cadon_viz.errors import writable_dir
+    from cadon_viz.eval.consistency import check_against_dataset
     from cadon_viz.eval.correspondence import evaluate, plot_cdfs
     from cadon_viz.eval.daisy import Daisy
     from cadon_viz.eval.keypoints import load_keypoints
     from cadon_viz.model.infer import DescriptorModel
 
-    try:
-        content = load_keypoints(benchmark)
-        root = dataset or _dataset_root(benchmark, content.dataset)
-        ds = Dataset.open(root)
-        methods = {}
-        for path in models:
-            model = DescriptorModel.load(path)
-            methods[_model_name(path, model.meta)] = model
-    except (DatasetError, FileNotFoundError, ValueError) as e:
-        print(f"ERROR {e}")
-        return 1
+    # every check before the first pair is computed; a UserError is one ERROR line (cli)
+    writable_dir(out)
+    content = load_keypoints(benchmark)
+    root = dataset or _dataset_root(benchmark, content.dataset)
+    ds = Dataset.open(root)
+    check_against_dataset(content, ds, benchmark)
+    methods = {}
+    for path in models:
+        model = DescriptorModel.load(path)
+        methods[_model_name(path, model.meta)] = model
     if daisy:
         methods["DAISY"] = Daisy()
     if not methods:
@@ -76,7 +77,6 @@ def correspondence(
     if not results:
         print(f"ERROR {benchmark}: no evaluation pairs (needs single-object query images)")
         return 1
-    out.mkdir(parents=True, exist_ok=True)
     plot_cdfs(results, out / "cdf.png")
     atomic_write_text(out / "metrics.json", json.dumps(metrics, indent=1) + "\n")
     _record(out)
@@ -159,16 +159,14 @@ def tsne(
         out: Folder for one PNG per model and tsne_all.png side by side.
         seed: Seed of the samples and TSNE.
     """
-    from cadon_viz.data import Dataset, DatasetError
+    from cadon_viz.data import Dataset
+    from cadon_viz.errors import writable_dir
     from cadon_viz.eval.tsne import embed, plot_tsne, sample_pixels
     from cadon_viz.model.infer import DescriptorModel
 
-    try:
-        ds = Dataset.open(dataset)
-        loaded = [(p, DescriptorModel.load(p)) for p in models]
-    except (DatasetError, FileNotFoundError, ValueError) as e:
-        print(f"ERROR {e}")
-        return 1
+    writable_dir(out)
+    ds = Dataset.open(dataset)
+    loaded = [(p, DescriptorModel.load(p)) for p in models]
     panels = []
     for path, model in loaded:
         name = _model_name(path, model.meta)
@@ -195,17 +193,16 @@ def benchmark(
         out: The keypoints.json to write.
         frames_per_scene: Frames taken per scene, evenly spread.
     """
-    from cadon_viz.data import Dataset, DatasetError
+    from cadon_viz.data import Dataset
+    from cadon_viz.errors import at_least, writable_file
     from cadon_viz.eval.benchmark import build_benchmark
     from cadon_viz.eval.keypoints import save_keypoints
     from cadon_viz.eval.pairs import evaluation_pairs
 
-    try:
-        content = build_benchmark(Dataset.open(dataset), frames_per_scene)
-        save_keypoints(out, content)
-    except DatasetError as e:
-        print(f"ERROR {e}")
-        return 1
+    at_least("--frames-per-scene", frames_per_scene, 1)
+    writable_file(out)
+    content = build_benchmark(Dataset.open(dataset), frames_per_scene)
+    save_keypoints(out, content)
     single = len(evaluation_pairs(content, "single_object"))
     multi = len(evaluation_pairs(content, "multi_object"))
     print(f"wrote {out}: {len(content.images)} images, {len(content.keypoints)} keypoints, "
@@ -251,28 +248,19 @@ def ship(
             figures for this model and the command beside it go into the card.
         notes: Free text for the card.
     """
-    import json
-
     from cadon_viz.data import Dataset, DatasetError
-    from cadon_viz.model.checkpoint import CheckpointError, read_meta, resolve_model_path
+    from cadon_viz.errors import writable_dir
+    from cadon_viz.model.checkpoint import read_meta, resolve_model_path
+    from cadon_viz.model.ship import figures_of, refuse_same_stem
     from cadon_viz.model.ship import ship as ship_run
 
-    try:
-        meta = read_meta(resolve_model_path(run))
-    except CheckpointError as e:
-        print(f"ERROR {e}")
-        return 1
-    name = _model_name(run, meta)
+    # a UserError below is one ERROR line naming the file or option (cadon_viz.cli)
+    meta = read_meta(resolve_model_path(run))
+    refuse_same_stem(run, out)
+    writable_dir(out.parent, "--out")
     figures, command = {}, None
     if metrics is not None:
-        data = json.loads(metrics.read_text())
-        figures = {kind: per[name] for kind, per in data.items() if name in per}
-        if not figures:
-            print(f"ERROR {metrics}: no figures for model {name!r} (has "
-                  f"{sorted({k for per in data.values() for k in per})})")
-            return 1
-        recorded = metrics.parent / "command.txt"
-        command = recorded.read_text().strip() if recorded.is_file() else None
+        figures, command = figures_of(metrics, _model_name(run, meta))
     resolution = None
     try:
         _, width, height = Dataset.open(meta["data"]).scenes[0].camera
