@@ -35,6 +35,8 @@ def check_scene(scene: Scene) -> list[Problem]:
     poses = _try(problems, lambda: layout.read_pose_data(layout.pose_data_path(d)))
     if not isinstance(poses, dict):
         return problems
+    if not poses:
+        problems.append(Problem(layout.pose_data_path(d), "lists no frame: the scene is empty"))
 
     images = layout.images_dir(d)
     on_disk = {
@@ -65,6 +67,9 @@ def _check_frame(d: Path, index: int, width: int | None, height: int | None) -> 
         if not f.is_file():
             problems.append(Problem(f, f"frame {index} is listed in pose_data.yaml but missing"))
     rgb = _try(problems, lambda: layout.read_rgb(rgb_file)) if rgb_file.is_file() else None
+    if rgb is not None and _has_alpha(rgb_file):
+        problems.append(Problem(rgb_file, "colour image has an alpha channel (RGBA), which is "
+                                          "ignored; save it as RGB"))
     depth = _try(problems, lambda: layout.read_depth(depth_file)) if depth_file.is_file() else None
     mask = _try(problems, lambda: layout.read_mask(mask_file)) if mask_file.is_file() else None
 
@@ -92,6 +97,26 @@ def _check_frame(d: Path, index: int, width: int | None, height: int | None) -> 
     return problems
 
 
+def _has_alpha(path: Path) -> bool:
+    """Whether a PNG stores four channels (its header says so: colour type 4 or 6)."""
+    with open(path, "rb") as f:
+        header = f.read(26)
+    return len(header) == 26 and header[25] in (4, 6)
+
+
+def mixed_sizes(root: Path, sizes: dict[str, tuple[int, int]]) -> list[Problem]:
+    """One problem when the scenes' image sizes (``name -> (width, height)``) differ."""
+    by_size: dict[tuple[int, int], list[str]] = {}
+    for name, size in sizes.items():
+        by_size.setdefault(size, []).append(name)
+    if len(by_size) < 2:
+        return []
+    parts = [f"{w}x{h} ({len(names)} scene(s), e.g. {names[0]})"
+             for (w, h), names in sorted(by_size.items(), key=lambda kv: -len(kv[1]))]
+    return [Problem(root, "scenes have mixed image sizes: " + ", ".join(parts)
+                    + "; one dataset should hold one resolution")]
+
+
 def check_dataset(root: Path, progress: bool = True) -> list[Problem]:
     """Every problem in a dataset; raises nothing for bad content, only collects."""
     try:
@@ -102,6 +127,12 @@ def check_dataset(root: Path, progress: bool = True) -> list[Problem]:
     scenes: Iterable[Scene] = dataset.scenes
     if progress:
         scenes = tqdm(scenes, desc="check", unit="scene")
+    sizes: dict[str, tuple[int, int]] = {}
     for scene in scenes:
         problems.extend(check_scene(scene))
-    return problems
+        try:
+            _, width, height = scene.camera
+            sizes[scene.name] = (width, height)
+        except DatasetError:
+            pass  # reported by check_scene
+    return problems + mixed_sizes(dataset.root, sizes)

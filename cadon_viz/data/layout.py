@@ -35,6 +35,7 @@ from cadon_viz.data.errors import DatasetError
 DEPTH_SCALE = 1000.0  # depth PNG units per metre
 _UMASK = os.umask(0)
 os.umask(_UMASK)
+FILE_MODE = 0o666 & ~_UMASK  # what open() gives a new file; mkstemp gives 0600
 CANONICAL_RANGE = 1.0  # canonical coordinates live in [-1, 1]
 
 
@@ -107,7 +108,7 @@ def atomic_write_bytes(path: Path, data: bytes, fsync: bool = False) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        os.fchmod(fd, 0o666 & ~_UMASK)  # mkstemp makes 0600; files should read like any other
+        os.fchmod(fd, FILE_MODE)  # files should read like any other
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             if fsync:

@@ -25,7 +25,8 @@ def reconstruct(
     """
     from tqdm import tqdm
 
-    from cadon_viz.data import Dataset, DatasetError
+    from cadon_viz.data import Dataset, DatasetError, layout
+    from cadon_viz.errors import writable_dir
     from cadon_viz.recon.tsdf import TSDFConfig, reconstruct_scene
 
     try:
@@ -36,6 +37,9 @@ def reconstruct(
         return 1
     config = TSDFConfig(voxel_size=voxel_size, masked=masked)
     todo = [s for s in scenes if force or s.mesh_path is None]
+    for s in todo:  # before the first fusion; an OutputError is one ERROR line (cli)
+        writable_dir(layout.default_mesh_path(s.path).parent, "")
+        writable_dir(s.path, "")  # scene.yaml records the mesh
     failed = 0
     for s in tqdm(todo, desc="reconstruct", unit="scene"):
         try:

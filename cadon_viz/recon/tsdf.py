@@ -105,6 +105,7 @@ def write_ply(path: Path, mesh: Mesh) -> None:
     legacy.vertex_colors = o3d.utility.Vector3dVector(mesh.colors)
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".ply")
+    os.fchmod(fd, layout.FILE_MODE)  # open3d rewrites the file in place, keeping the mode
     os.close(fd)
     try:
         if not o3d.io.write_triangle_mesh(tmp, legacy, write_ascii=False):
@@ -157,6 +158,8 @@ def reconstruct_scene(scene: Scene, config: TSDFConfig = TSDFConfig()) -> Path:
     """Fuses one scene, writes ``processed/fusion_mesh.ply`` and records it in scene.yaml."""
     from cadon_viz.data.scene import SceneMeta
 
+    if not scene.frames:
+        raise DatasetError(layout.pose_data_path(scene.path), "lists no frame: nothing to fuse")
     mesh = fuse(scene.frames, config)
     if mesh.triangles.shape[0] == 0:
         raise DatasetError(scene.path, "TSDF fusion produced an empty mesh (check depth and poses)")
