@@ -52,10 +52,34 @@ def test_held_out_split_keeps_instances_known(tinted):
 
 def test_raw_pixels_separate_tinted_categories(tinted):
     results = classify_table(tinted, {"raw": make_featuriser("raw")}, n_train=16, n_test=16)
-    assert results["raw"]["category"]["accuracy"] == 1.0
-    assert results["raw"]["category"]["k"] == 2 and results["raw"]["instance"]["k"] == 4
+    assert list(results) == ["raw (full model)", "raw"]  # the full model, then the baseline
+    for row in results.values():
+        assert row["category"]["accuracy"] == 1.0 and row["input"] == "raw"
+        assert row["category"]["k"] == 2 and row["instance"]["k"] == 4
+    assert results["raw (full model)"]["model"] == "full"
     table = markdown_table(results)
-    assert "| raw | 1.000 |" in table and "16 training images, 16 test images" in table
+    assert "| raw | graph + projection + K-means | 1.000 |" in table
+    assert "| raw | K-means on features | 1.000 |" in table
+    assert "16 training images, 16 test images" in table
+    baseline = classify_table(tinted, {"raw": make_featuriser("raw")}, n_train=16, n_test=16,
+                              full_model=False)
+    assert list(baseline) == ["raw"] and baseline["raw"] == results["raw"]
+
+
+def test_full_model_uses_the_projection_of_the_graph(tinted, monkeypatch):
+    """The full model's rows come from K-means of the projected features, not the raw ones."""
+    import cadon_viz.eval.classify as classify
+
+    calls = []
+
+    def constant_projection(features, sequence, seed, steps=500, graph_config=None):
+        calls.append((features.shape, len(np.unique(sequence))))
+        return lambda x: np.zeros((len(x), 2), np.float32) + np.arange(len(x))[:, None] % 2
+
+    monkeypatch.setattr(classify, "full_model_projection", constant_projection)
+    results = classify_table(tinted, {"raw": make_featuriser("raw")}, n_train=16, n_test=16)
+    assert calls and calls[0][1] == 4  # one graph node per training sequence
+    assert results["raw (full model)"]["category"]["accuracy"] < 1.0
 
 
 def test_tsne_sample_embed_and_plot(tinted, tmp_path):
@@ -87,7 +111,7 @@ def test_classify_command_writes_table(tinted, tmp_path, capsys):
         main(["eval", "classify", str(tinted.root), "--featurisers", "raw", "--n-train", "16",
               "--n-test", "16", "--out", str(tmp_path)])
     assert e.value.code == 0
-    assert "| raw | 1.000 |" in (tmp_path / "table.md").read_text()
+    assert "| raw | graph + projection + K-means | 1.000 |" in (tmp_path / "table.md").read_text()
     with pytest.raises(SystemExit) as e:
         main(["eval", "classify", str(tinted.root), "--featurisers", "nope", "--out",
               str(tmp_path)])

@@ -195,5 +195,5 @@ def test_contrastive_fit_is_deterministic(fitted, spheres):
 
 def test_contrastive_classifies_tinted_categories(spheres):
     results = classify_table(spheres, {"contrastive": ContrastiveFeaturiser(FAST)},
-                             n_train=24, n_test=24)
+                             n_train=24, n_test=24, full_model=False)
     assert results["contrastive"]["category"]["accuracy"] >= 0.9  # chance: 0.5

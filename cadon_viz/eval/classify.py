@@ -1,11 +1,17 @@
-"""The paper's input-type table: how well K-means on frame features finds classes.
+"""The paper's input-type table: how well each input type finds the classes.
 
 Training images come from training sequences, test images from *unseen
 sequences of known instances* (for every object instance with two or more
-training-split sequences, its last sequence is held out). K-means is fitted on the training
-features with K = number of categories and K = number of instance classes;
-clusters are mapped to labels by the Hungarian assignment on the training set
-and the mapping is scored on the test set (accuracy), alongside NMI and ARI.
+training-split sequences, its last sequence is held out). Two models per input type:
+
+* **full model** (the paper's Table 2): the similarity graph of the training sequences
+  built from the features, DON+Hard's projection net trained on its triplets, K-means of the
+  projected training frames;
+* **features** (a baseline): K-means of the features themselves.
+
+K is the number of categories and the number of instance classes; clusters are mapped to
+labels by the Hungarian assignment on the training set and the mapping is scored on the
+test set (accuracy), alongside NMI and ARI. Labels are read only to score.
 """
 
 from __future__ import annotations
@@ -80,12 +86,40 @@ def score(train_x, train_y, test_x, test_y, k: int, seed: int = 0) -> dict[str, 
     }
 
 
-def _features(featuriser, samples, batch: int = 32) -> np.ndarray:
-    out = []
-    for s in range(0, len(samples), batch):
-        chunk = samples[s : s + batch]
-        out.append(featuriser.featurise_frames([f for _, f in chunk]))
-    return np.concatenate(out).astype(np.float32)
+def _features(featuriser, frames: Sequence[Frame], batch: int = 32) -> np.ndarray:
+    out = [featuriser.featurise_frames(list(frames[s : s + batch]))
+           for s in range(0, len(frames), batch)]
+    return np.concatenate(out).astype(np.float32) if out else np.zeros((0, 0), np.float32)
+
+
+def _labels(samples, level: str, names: list[str]) -> np.ndarray:
+    attr = "category" if level == "category" else "object"
+    code = {n: i for i, n in enumerate(names)}
+    return np.array([code[getattr(s.meta.objects[0], attr)] for s, _ in samples])
+
+
+def full_model_projection(features: np.ndarray, sequence: np.ndarray, seed: int,
+                          steps: int = 500, graph_config=None):
+    """The graph of the training sequences and the projection net trained on it.
+
+    Returns:
+        A function mapping ``(m, F)`` features to ``(m, D)`` projected embeddings.
+    """
+    import torch
+
+    from cadon_viz.graph.config import GraphConfig
+    from cadon_viz.graph.projection import train_projection
+    from cadon_viz.graph.similarity import build_similarity_graph
+
+    config = GraphConfig(seed=seed) if graph_config is None else graph_config
+    graph = build_similarity_graph(features, sequence, config=config)
+    net = train_projection(features, graph, sequence, steps=steps, seed=seed).net
+
+    def project(x: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            return net(torch.from_numpy(np.ascontiguousarray(x, np.float32))).numpy()
+
+    return project
 
 
 def classify_table(
@@ -94,25 +128,55 @@ def classify_table(
     n_train: int = 600,
     n_test: int = 2000,
     seed: int = 0,
+    full_model: bool = True,
+    progress=None,
 ) -> dict[str, dict[str, dict[str, float]]]:
-    """``{featuriser: {"category" | "instance": {accuracy, nmi, ari}}}`` plus sample sizes."""
+    """``{row: {"category" | "instance": {accuracy, nmi, ari, k}, "sizes", "model", "input"}}``.
+
+    Rows are ``NAME (full model)`` (graph, projection net, K-means) and ``NAME`` (K-means of
+    the features) for every featuriser.
+
+    Args:
+        dataset: Labelled dataset.
+        featurisers: Built featurisers by name (each is fitted on the training sequences).
+        n_train: Training images sampled for K-means.
+        n_test: Test images sampled.
+        seed: Seed of the samples, the graph, the projection net and K-means.
+        full_model: Also score the full model.
+        progress: Optional ``progress(name)`` called after each featuriser's rows.
+    """
     split = held_out_split(dataset)
     train = sample_frames(split.train, n_train, seed)
     test = sample_frames(split.test, n_test, seed + 1)
+    every = [(s, f) for s in split.train for f in s.frames]  # the graph's frames
+    position = {(s.path, f.index): i for i, (s, f) in enumerate(every)}
+    node = {s.path: i for i, s in enumerate(split.train)}
+    sequence = np.array([node[s.path] for s, _ in every], dtype=np.int64)
+    names = {level: sorted({getattr(s.meta.objects[0], attr) for s, _ in train + test})
+             for level, attr in (("category", "category"), ("instance", "object"))}
+    truth = {level: (_labels(train, level, n), _labels(test, level, n))
+             for level, n in names.items()}
+    sizes = {"train_images": len(train), "test_images": len(test),
+             "graph_frames": len(every), "graph_sequences": len(split.train)}
     results: dict[str, dict[str, dict[str, float]]] = {}
     for name, featuriser in featurisers.items():
         featuriser.fit([list(s.frames) for s in split.train])  # type: ignore[attr-defined]
-        train_x, test_x = _features(featuriser, train), _features(featuriser, test)
-        row = {}
-        for level in ("category", "instance"):
-            attr = "category" if level == "category" else "object"
-            names = sorted({getattr(s.meta.objects[0], attr) for s, _ in train + test})
-            code = {n: i for i, n in enumerate(names)}
-            ty = np.array([code[getattr(s.meta.objects[0], attr)] for s, _ in train])
-            sy = np.array([code[getattr(s.meta.objects[0], attr)] for s, _ in test])
-            row[level] = {**score(train_x, ty, test_x, sy, len(names), seed), "k": len(names)}
-        row["sizes"] = {"train_images": len(train), "test_images": len(test)}
-        results[name] = row
+        all_x = _features(featuriser, [f for _, f in every])
+        train_x = all_x[[position[(s.path, f.index)] for s, f in train]]
+        test_x = _features(featuriser, [f for _, f in test])
+        inputs = [("features", name, train_x, test_x)]
+        if full_model:
+            project = full_model_projection(all_x, sequence, seed)
+            inputs.insert(0, ("full", f"{name} (full model)", project(train_x),
+                              project(test_x)))
+        for model, row_name, tx, sx in inputs:
+            row: dict = {"model": model, "input": name, "sizes": sizes}
+            for level, (ty, sy) in truth.items():
+                row[level] = {**score(tx, ty, sx, sy, len(names[level]), seed),
+                              "k": len(names[level])}
+            results[row_name] = row
+        if progress is not None:
+            progress(name)
     return results
 
 
@@ -121,17 +185,24 @@ def markdown_table(results: dict[str, dict[str, dict[str, float]]]) -> str:
     first = next(iter(results.values()))
     kc, ki = first["category"]["k"], first["instance"]["k"]
     lines = [
-        f"| input | category acc (K={kc}) | NMI | ARI | instance acc (K={ki}) | NMI | ARI |",
-        "|---|---|---|---|---|---|---|",
+        f"| input | model | category acc (K={kc}) | NMI | ARI | instance acc (K={ki}) | NMI "
+        "| ARI |",
+        "|---|---|---|---|---|---|---|---|",
     ]
+    label = {"full": "graph + projection + K-means", "features": "K-means on features"}
     for name, r in results.items():
         c, i = r["category"], r["instance"]
+        model = r.get("model", "features")
         lines.append(
-            f"| {name} | {c['accuracy']:.3f} | {c['nmi']:.3f} | {c['ari']:.3f} | "
-            f"{i['accuracy']:.3f} | {i['nmi']:.3f} | {i['ari']:.3f} |"
+            f"| {r.get('input', name)} | {label.get(model, model)} | {c['accuracy']:.3f} | "
+            f"{c['nmi']:.3f} | {c['ari']:.3f} | {i['accuracy']:.3f} | {i['nmi']:.3f} | "
+            f"{i['ari']:.3f} |"
         )
     sizes = first["sizes"]
     lines.append("")
     lines.append(f"{sizes['train_images']} training images, {sizes['test_images']} test images "
                  "from held-out sequences of known instances.")
+    if "graph_frames" in sizes:
+        lines.append(f"The full model's graph: {sizes['graph_sequences']} training sequences, "
+                     f"{sizes['graph_frames']} frames.")
     return "\n".join(lines) + "\n"

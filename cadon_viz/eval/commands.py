@@ -97,37 +97,58 @@ def _dataset_root(benchmark: Path, recorded: str | None) -> Path:
 
 def classify(
     dataset: tyro.conf.Positional[Path],
-    featurisers: tuple[str, ...] = ("raw", "resnet50-random"),
+    featurisers: tuple[str, ...] | None = None,
     weights: Path | None = None,
+    imagenet_weights: Path | None = None,
     n_train: int = 600,
     n_test: int = 2000,
+    no_full_model: bool = False,
     out: Path = Path("results/classify"),
     seed: int = 0,
 ) -> int:
-    """The input-type table: K-means class discovery accuracy (Hungarian), NMI and ARI.
+    """The input-type table: class discovery accuracy (Hungarian), NMI and ARI per input.
+
+    Two rows per input: the full model (the similarity graph of the training sequences,
+    the projection net trained on its triplets, K-means) and K-means on the features
+    themselves. Ground-truth labels are read only to score.
 
     Args:
         dataset: Dataset with labelled single-object sequences (two or more per instance).
-        featurisers: Frame featurisers to compare (see `cadon-viz graph --help`).
-        weights: Weights file for featurisers that take one (resnet50-imagenet, a DON checkpoint
-            for masked-descriptor).
+        featurisers: Inputs to compare (see `cadon-viz graph --help`); default every one
+            that needs no weights file (raw, resnet50-random, contrastive, shape-colour), plus
+            masked-descriptor with --weights and resnet50-imagenet with --imagenet-weights.
+        weights: A DON checkpoint for masked-descriptor.
+        imagenet_weights: A local torchvision ResNet-50 ImageNet weights file.
         n_train: Training images (from training sequences).
         n_test: Test images (from held-out sequences of known instances).
+        no_full_model: Only the K-means-on-features rows.
         out: Folder for table.md and metrics.json.
-        seed: Seed of the image samples and K-means.
+        seed: Seed of the image samples, the graph, the projection net and K-means.
     """
     import json
+
+    from tqdm import tqdm
 
     from cadon_viz.data import Dataset, DatasetError
     from cadon_viz.data.layout import atomic_write_text
     from cadon_viz.eval.classify import classify_table, markdown_table
     from cadon_viz.graph.features import FeaturiserConfig, FeaturiserError, make_featuriser
 
+    if featurisers is None:
+        featurisers = ("raw", "resnet50-random", "contrastive", "shape-colour")
+        featurisers += ("masked-descriptor",) if weights is not None else ()
+        featurisers += ("resnet50-imagenet",) if imagenet_weights is not None else ()
     try:
         ds = Dataset.open(dataset)
-        config = FeaturiserConfig(seed=seed, weights=weights)
-        built = {name: make_featuriser(name, config) for name in featurisers}
-        results = classify_table(ds, built, n_train, n_test, seed)
+        built = {}
+        for name in featurisers:
+            chosen = imagenet_weights if name == "resnet50-imagenet" else weights
+            built[name] = make_featuriser(name, FeaturiserConfig(seed=seed, weights=chosen))
+        with tqdm(total=len(built), desc="inputs scored", unit="input") as bar:
+            results = classify_table(
+                ds, built, n_train, n_test, seed, full_model=not no_full_model,
+                progress=lambda name: (bar.set_postfix_str(name), bar.update(1)),
+            )
     except (DatasetError, FeaturiserError, ValueError) as e:
         print(f"ERROR {e}")
         return 1
