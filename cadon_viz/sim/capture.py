@@ -194,6 +194,17 @@ def _meta(plan: ScenePlan, n_frames: int, renderer: str, extra: dict[str, Any]) 
     return SceneMeta(kind=plan.kind, objects=tuple(infos), ground_truth=gt, split=plan.split)
 
 
+def committed_frames(scene_dir: Path) -> int:
+    """Frames a scene folder has committed so far (0 for none or an unreadable list)."""
+    pose_file = layout.pose_data_path(scene_dir)
+    if not pose_file.is_file():
+        return 0
+    try:
+        return len(layout.read_pose_data(pose_file))
+    except layout.DatasetError:
+        return 0
+
+
 def scene_complete(scene_dir: Path) -> bool:
     """Whether a generated scene has every planned frame and its keypoint file."""
     meta_file, kp_file = layout.scene_meta_path(scene_dir), layout.keypoints_path(scene_dir)

@@ -15,11 +15,13 @@ def generate(
     categories: Path | None = None,
     renderer: str = "auto",
     workers: int = 1,
+    force: bool = False,
 ) -> int:
     """Generates a simulated dataset: a Panda-held RGB-D camera around procedural or user objects.
 
     Deterministic for a seed and resumable: run it again after an interruption and it continues
-    where it stopped (scenes already complete are skipped).
+    where it stopped (scenes already complete are skipped). A folder generated with another
+    preset, seed or size is refused unless --force is given.
 
     Args:
         out: Output dataset folder.
@@ -33,18 +35,35 @@ def generate(
         renderer: auto (EGL where it loads, else TinyRenderer), egl or tiny.
         workers: Processes that compute ground truth and write files while the next frame
             renders (0: all in one process).
+        force: Replace the scenes of OUT that were generated with another preset, seed or
+            size (they are deleted and generated again with these settings).
     """
-    from cadon_viz.data import DatasetError
+    import sys
+
+    from cadon_viz.cli import invocation
+    from cadon_viz.errors import at_least, writable_dir
     from cadon_viz.sim.presets import generate_dataset
 
+    at_least("--workers", workers, 0)
+    writable_dir(out)  # a UserError is one ERROR line (cadon_viz.cli)
     try:
         summary = generate_dataset(out, preset=preset, seed=seed, width=width, height=height,
                                    meshes=meshes, categories=categories, renderer=renderer,
-                                   workers=workers)
-    except (DatasetError, ValueError, RuntimeError) as e:
+                                   workers=workers, force=force)
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: every committed frame is kept; run the same command again "
+              f"to resume: {invocation()}", file=sys.stderr)
+        return 130
+    except (ValueError, RuntimeError) as e:
         print(f"ERROR {e}")
         return 1
-    print(f"generated {summary['frames']} frame(s) in {summary['scenes']} scene(s) under "
-          f"{summary['out']} ({summary['skipped']} scene(s) already complete, "
-          f"renderer {summary['renderer']})")
+    print(summary_line(summary))
     return 0
+
+
+def summary_line(summary: dict) -> str:
+    """What a generate run did, in one line: frames written now and frames in all."""
+    replaced = f", {summary['replaced']} replaced" if summary.get("replaced") else ""
+    return (f"generated {summary['new_frames']} new frame(s); {summary['frames']} frame(s) in "
+            f"{summary['scenes']} scene(s) under {summary['out']} ({summary['skipped']} "
+            f"scene(s) already complete{replaced}, renderer {summary['renderer']})")

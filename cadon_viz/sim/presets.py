@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from cadon_viz.geometry import intrinsics_from_fov
-from cadon_viz.sim import capture, objects
+from cadon_viz.sim import capture, objects, settings
 from cadon_viz.sim.workers import FrameWorkers
 from cadon_viz.sim.world import World, WorldConfig
 
@@ -142,6 +142,7 @@ def generate_dataset(
     renderer: str = "auto",
     progress: bool | Callable[[int, int], None] = True,
     workers: int = 1,
+    force: bool = False,
 ) -> dict[str, Any]:
     """Generates (or resumes) a simulated dataset in the Dense Object Nets layout.
 
@@ -158,13 +159,18 @@ def generate_dataset(
             ``progress(done, total)`` after each frame.
         workers: Processes that compute ground truth and write files while the next
             frame renders (0: in the render loop).
+        force: Replace the scenes of ``out`` that were generated with other settings
+            (without it, such scenes stop the run before anything is written).
 
     Returns:
-        Summary: ``scenes``, ``frames``, ``skipped`` (complete scenes) and ``renderer``.
+        Summary: ``scenes``, ``frames`` (in the dataset), ``new_frames`` (written by this
+        run), ``skipped`` (complete scenes), ``replaced`` (scene folders removed by
+        ``force``) and ``renderer``.
 
     Raises:
         DatasetError: for a missing mesh folder or a malformed categories file.
-        ValueError: for an unknown preset or bad sizes.
+        ValueError: for an unknown preset or bad sizes (an OptionError naming ``--out``
+            for a folder generated with other settings).
     """
     p = get_preset(preset, width, height)
     if (meshes is None) != (categories is None):
@@ -174,12 +180,14 @@ def generate_dataset(
     camera = capture.CameraSpec(K, p.width, p.height)
     extra = {"generator": {"preset": p.name, "seed": int(seed), "width": p.width,
                            "height": p.height}}
+    if meshes is not None:
+        extra["generator"]["meshes"] = str(meshes)
+    replaced = settings.check_or_replace(out, extra["generator"], force)
     with tempfile.TemporaryDirectory(prefix="cadon-sim-") as cache, \
             World(WorldConfig(), renderer) as world, \
             FrameWorkers(workers, world.config) as pool:
         if meshes is not None:
             object_set = objects.mesh_set(Path(meshes), Path(categories))
-            extra["generator"]["meshes"] = str(meshes)
         else:
             object_set = objects.procedural_set(Path(cache), p.categories, p.per_category)
         plans = plan_dataset(p, object_set, seed, world)
@@ -197,16 +205,16 @@ def generate_dataset(
                 counter["n"] += n
                 progress(counter["n"], total)
 
-        frames = skipped = 0
+        frames = new = skipped = 0
         try:
             for plan in plans:
                 scene_dir = out / plan.name
+                before = capture.committed_frames(scene_dir)
                 if capture.scene_complete(scene_dir):
-                    n = len(capture.layout.read_pose_data(capture.layout.pose_data_path(scene_dir)))
                     skipped += 1
                     if callback:
                         callback(plan.frames)
-                    frames += n
+                    frames += before
                     continue
                 n = capture.capture_scene(world, plan, object_set, scene_dir, camera, extra,
                                           on_frame=(lambda: callback(1)) if callback else None,
@@ -214,8 +222,9 @@ def generate_dataset(
                 if callback and n < plan.frames:
                     callback(plan.frames - n)  # unreachable viewpoints
                 frames += n
+                new += max(0, n - before)
         finally:
             if bar is not None:
                 bar.close()
-        return {"scenes": len(plans), "frames": frames, "skipped": skipped,
-                "renderer": world.renderer, "out": str(out)}
+        return {"scenes": len(plans), "frames": frames, "new_frames": new, "skipped": skipped,
+                "replaced": replaced, "renderer": world.renderer, "out": str(out)}

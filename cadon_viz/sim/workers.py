@@ -17,10 +17,12 @@ Why processes, and why this hand-over:
 
 from __future__ import annotations
 
+import contextlib
 import mmap
 import multiprocessing
 import os
 import pickle
+import signal
 from collections import deque
 from collections.abc import Iterator
 from concurrent.futures import Future
@@ -289,6 +291,11 @@ class _Link:
 
 def _serve(conn) -> None:
     """A worker's loop: frames in, ``(ok, keypoints or exception)`` out; None stops it."""
+    with _quiet_end():
+        _serve_frames(conn)
+
+
+def _serve_frames(conn) -> None:
     import cadon_viz.data.writer  # noqa: F401 - imported before the first frame
 
     _idle_priority()
@@ -353,12 +360,23 @@ def _serve_views(conn, config: WorldConfig) -> None:
     from cadon_viz.sim.world import World
 
     _idle_priority()
-    with World(config, renderer="none") as world:
+    with _quiet_end(), World(config, renderer="none") as world:
         conn.send(("ready",))  # the robot is loaded
         for request, candidates, frames in _messages(conn):
             for T, q in _reach_inline(world, candidates, frames):
                 conn.send((request, T, q))
             conn.send((request,))
+
+
+@contextlib.contextmanager
+def _quiet_end() -> Iterator[None]:
+    """A worker's body: Ctrl+C is left to the render loop (which closes the workers), and
+    a render loop that went away (killed) ends the worker without a traceback."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    except OSError:  # BrokenPipeError, ConnectionResetError: nobody is listening any more
+        pass
 
 
 def _idle_priority() -> None:
@@ -385,7 +403,7 @@ def _messages(conn):
     while True:
         try:
             message = conn.recv()
-        except EOFError:
+        except (EOFError, OSError):  # the render loop closed its end or was killed
             return
         if message is None:
             return

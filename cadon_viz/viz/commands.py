@@ -6,6 +6,8 @@ from pathlib import Path
 
 import tyro
 
+from cadon_viz.errors import UserError
+
 
 def serve(
     dataset: tyro.conf.Positional[Path],
@@ -48,7 +50,7 @@ def serve(
     return 0
 
 
-class AppSetupError(Exception):
+class AppSetupError(UserError):
     """The app cannot start: a bad dataset or a model that does not load."""
 
 
@@ -67,13 +69,18 @@ def build_app(
 
     Raises:
         AppSetupError: naming the dataset or model at fault.
+        OptionError: naming ``--host`` or ``--port`` when the app cannot listen there.
     """
     import torch
 
     from cadon_viz.data import Dataset, DatasetError
+    from cadon_viz.errors import OptionError
+    from cadon_viz.model.checkpoint import CheckpointError
     from cadon_viz.viz.app import App, AppContext, find_graph
+    from cadon_viz.viz.listen import check_listen
     from cadon_viz.viz.models import load_models, standin_models
 
+    check_listen(host, port)  # before minutes of loading, and viser would move port
     if threads > 0:
         torch.set_num_threads(threads)
     try:
@@ -82,6 +89,8 @@ def build_app(
         raise AppSetupError(str(e)) from None
     try:
         loaded = load_models(list(models), device=device)
+    except CheckpointError as e:
+        raise AppSetupError(str(e)) from None
     except (OSError, ValueError, KeyError) as e:
         raise AppSetupError(f"could not load a model: {e}") from None
     if standins or not loaded:
@@ -102,4 +111,9 @@ def build_app(
         from cadon_viz.viz.rerun_export import RerunLog
 
         log = RerunLog(rerun)
-    return App(AppContext.create(ds, loaded, graph_obj, log), host=host, port=port)
+    app = App(AppContext.create(ds, loaded, graph_obj, log), host=host, port=port)
+    if app.port != port:  # taken between the check and viser's bind: viser moved on
+        app.stop()
+        raise OptionError("--port", f"{port} was taken while the app started (pass another "
+                                    f"--port)")
+    return app
