@@ -1,10 +1,14 @@
-"""Similarity-graph build time: n = 100, 300, 1,000 sequences x 100 frames x 2048-d features.
+"""Similarity-graph build time: n = 100, 150, 300, 1,000 sequences x 100 frames x 2048-d.
 
 Run with no arguments: ``python bench/graph.py``. The features are random with planted
 classes (10 Gaussian class centres, a per-sequence offset, per-frame noise), generated once
 for n = 1,000; the smaller runs use the first n sequences. Only
 ``build_similarity_graph`` is timed (default ``GraphConfig``: N_l = 5, N_g = 300,
-lambda = 0.1), not the data generation. Target: <= 30 s at n = 1,000 on 2 cores.
+lambda = 0.1), not the data generation. Targets on 2 cores: <= 30 s at n = 1,000, and at
+n = 150 at least 40x faster than the RWS reference code (github chrisjtan/RWS,
+``build_graph.py``), which took 131 s for n = 150 on this 2-core machine; that reference
+time is quoted (``RWS_N150_S``), not re-measured here, as RWS's code is not part of this
+project.
 
 Approximation used by the global K-means (100,000 x 2048 frames, 300 clusters), see
 ``cadon_viz/graph/kmeans.py``: greedy k-means++ seeding on a random projection to 64-d of a
@@ -19,7 +23,7 @@ HDBSCAN on W-. With N_g = 300 global clusters for only 10 planted classes every 
 spread over ~30 global clusters, so W+ and hence W are sparse, and at small n (few frames per
 global cluster) modularity splits classes; HDBSCAN on W- does not depend on N_g.
 The last stdout line is one JSON object
-``{"n100_s": ..., "n300_s": ..., "n1000_s": ...}``.
+``{"n100_s": ..., "n150_s": ..., "n300_s": ..., "n1000_s": ..., "rws_n150_over_ours": ...}``.
 """
 
 from __future__ import annotations
@@ -34,7 +38,8 @@ import torch
 from cadon_viz.graph.classes import agreement, discover_classes
 from cadon_viz.graph.similarity import GraphConfig, build_similarity_graph
 
-SIZES = (100, 300, 1000)
+SIZES = (100, 150, 300, 1000)
+RWS_N150_S = 131.0
 FRAMES = 100
 DIM = 2048
 CLASSES = 10
@@ -95,6 +100,7 @@ def main() -> None:
         for method in ("louvain", "hdbscan"):
             found = discover_classes(graph.W, graph.W_minus, method, seed=0)
             print(f"  {method}: {agreement(found.labels, classes[:n].tolist())}", flush=True)
+    result["rws_n150_over_ours"] = round(RWS_N150_S / result["n150_s"], 1)
     print(json.dumps(result))
 
 

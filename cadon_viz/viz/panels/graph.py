@@ -53,6 +53,40 @@ def discovered_classes(graph) -> np.ndarray | None:
     return np.asarray(discover_classes(np.asarray(graph.W), np.asarray(graph.W_minus)).labels)
 
 
+def default_edges(graph) -> str:
+    """``"W"`` when the graph's W has any weight, else ``"similarity"`` (1 - confidence)."""
+    if graph is None:
+        return "W"
+    W = np.array(graph.W, dtype=np.float64)
+    np.fill_diagonal(W, 0.0)
+    return "W" if (W > 0).any() else "similarity"
+
+
+_FIGURES = (
+    ("edge_precision", "W's weight on same-category edges"),
+    ("positive_same_sequence", "walk positives: own sequence"),
+    ("positive_same_category", "walk positives: same category"),
+    ("positive_other_category", "walk positives: other category"),
+    ("negative_same_category", "negatives: same category"),
+    ("negative_other_category", "negatives: other category"),
+    ("classes_found", "classes found without K"),
+    ("class_purity", "class purity"),
+)
+
+
+def diagnostics_markdown(graph) -> str:
+    """The graph's stored diagnostics as a small table ('' when it has none)."""
+    figures = getattr(graph, "diagnostics", None) if graph is not None else None
+    if not figures:
+        return ""
+    rows = [f"| {label} | {figures[key]:.3g} |" if isinstance(figures[key], float)
+            else f"| {label} | {figures[key]} |"
+            for key, label in _FIGURES if figures.get(key) is not None]
+    head = (f"**Graph diagnostics** ({figures.get('edges', '?')} edges of "
+            f"{figures.get('pairs', '?')} pairs; ground truth used to report only)")
+    return "\n".join([head, "", "| figure | value |", "|---|---|", *rows]) if rows else head
+
+
 class GraphPanel(Panel):
     """The similarity graph panel of one client.
 
@@ -71,12 +105,14 @@ class GraphPanel(Panel):
             self.dims = client.gui.add_dropdown("Layout", ("2D", "3D"))
             self.colour_by = client.gui.add_dropdown("Colour by",
                                                      ("category", "instance", "class"))
-            self.edge_kind = client.gui.add_dropdown("Edge weight", ("W", "W_plus", "similarity"),
-                                                     hint="W = max(lam W+ - W-, 0); similarity"
-                                                     " = 1 - confidence (low W-)")
+            self.edge_kind = client.gui.add_dropdown(
+                "Edge weight", ("W", "W_plus", "similarity"), initial_value=default_edges(ctx.graph),
+                hint="W = max(lam W+ - W-, 0) (the default once W has weight); similarity = "
+                     "1 - confidence (low W-)")
             self.min_weight = client.gui.add_slider("Min edge weight (of max)", 0.0, 1.0, 0.01,
                                                     0.05)
             self.status = client.gui.add_markdown("")
+            self.figures = client.gui.add_markdown(diagnostics_markdown(ctx.graph))
             self.open_button = client.gui.add_button("Open in Scenes panel", disabled=True)
             self.thumbs = [client.gui.add_image(np.zeros((4, 4, 3), np.uint8), visible=False)
                            for _ in range(N_THUMBS)]
