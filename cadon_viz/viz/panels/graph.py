@@ -106,7 +106,8 @@ class GraphPanel(Panel):
             self.colour_by = client.gui.add_dropdown("Colour by",
                                                      ("category", "instance", "class"))
             self.edge_kind = client.gui.add_dropdown(
-                "Edge weight", ("W", "W_plus", "similarity"), initial_value=default_edges(ctx.graph),
+                "Edge weight", ("W", "W_plus", "similarity"),
+                initial_value=default_edges(ctx.graph),
                 hint="W = max(lam W+ - W-, 0) (the default once W has weight); similarity = "
                      "1 - confidence (low W-)")
             self.min_weight = client.gui.add_slider("Min edge weight (of max)", 0.0, 1.0, 0.01,
