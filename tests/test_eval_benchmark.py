@@ -1,5 +1,7 @@
 """`cadon-viz benchmark` on simulated data: the keypoints agree with the ground truth."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -75,6 +77,11 @@ def test_protocol_to_report_quotes_each_command(tiny_sim, tmp_path):
     assert "Scaled-down run for the test." in text
     assert f"cadon-viz eval correspondence --benchmark {bench} --daisy" in text
     assert "| DAISY | 6 |" in text and (report.parent / "tiny_cdf.png").is_file()
+    metrics = json.loads((results / "tiny" / "metrics.json").read_text())
+    lo, hi = metrics["multi_object"]["DAISY"]["ci95"]["under_0.05"]
+    assert lo <= metrics["multi_object"]["DAISY"]["under_0.05"] <= hi
+    assert "95% bootstrap intervals over the keypoint pairs" in text
+    assert "paired" in metrics  # empty here: DAISY alone has no reference to pair with
     with pytest.raises(SystemExit) as e:
         main(["report", "--results", str(tmp_path / "none"), "--out", str(report)])
     assert e.value.code == 1

@@ -28,9 +28,15 @@ def correspondence(
     dataset: Path | None = None,
     out: Path = Path("results/correspondence"),
     max_pairs: int = 2000,
+    reference: str = "don",
     seed: int = 0,
 ) -> int:
     """Best-match keypoint errors of each model (and DAISY): CDF figure and metrics JSON.
+
+    Every figure comes with a 95% bootstrap interval over the keypoint pairs (``ci95``), and
+    every method with its paired difference to ``--reference`` on the same pairs
+    (``metrics.json["paired"]``); single-object pairs are also scored apart by whether the
+    target shows the query's own instance or another instance of its category.
 
     Args:
         benchmark: keypoints.json (from `cadon-viz benchmark` or `cadon-label export`).
@@ -40,7 +46,8 @@ def correspondence(
             folder).
         out: Folder for cdf.png and metrics.json.
         max_pairs: Evaluate at most this many pairs per target kind (seeded sample).
-        seed: Seed of the pair sample.
+        reference: Method name the paired differences are taken against.
+        seed: Seed of the pair sample and of the bootstrap.
     """
     import json
 
@@ -50,7 +57,9 @@ def correspondence(
     from cadon_viz.eval.consistency import check_against_dataset
     from cadon_viz.eval.correspondence import evaluate, plot_cdfs
     from cadon_viz.eval.daisy import Daisy
+    from cadon_viz.eval.intervals import kind_metrics, paired_table, split_metrics
     from cadon_viz.eval.keypoints import load_keypoints
+    from cadon_viz.eval.pairs import evaluation_pairs, same_instance
     from cadon_viz.model.infer import DescriptorModel
 
     # every check before the first pair is computed; a UserError is one ERROR line (cli)
@@ -68,22 +77,38 @@ def correspondence(
     if not methods:
         print("ERROR nothing to evaluate: pass --models and/or --daisy")
         return 1
-    results, metrics = {}, {}
+    results, metrics, paired = {}, {}, {}
     for kind in ("single_object", "multi_object"):
         res = evaluate(ds, content, methods, kind, max_pairs=max_pairs, seed=seed)
         if any(r.errors.size for r in res.values()):
             results[kind] = res
-            metrics[kind] = {name: r.metrics() for name, r in res.items()}
+            errors = {name: r.errors for name, r in res.items()}
+            metrics[kind] = kind_metrics(errors, {n: r.metrics() for n, r in res.items()}, seed)
+            paired[kind] = paired_table(errors, reference, seed=seed)
+            if kind == "single_object":  # same-instance and cross-instance pairs apart
+                same = same_instance(content, evaluation_pairs(content, kind, max_pairs, seed))
+                for tag, mask in (("same_instance", same), ("cross_instance", ~same)):
+                    if mask.any():
+                        metrics[f"{kind}_{tag}"] = split_metrics(errors, mask, seed)
     if not results:
         print(f"ERROR {benchmark}: no evaluation pairs (needs single-object query images)")
         return 1
     plot_cdfs(results, out / "cdf.png")
+    metrics["paired"] = {k: v for k, v in paired.items() if v}
     atomic_write_text(out / "metrics.json", json.dumps(metrics, indent=1) + "\n")
     _record(out)
     for kind, per_method in metrics.items():
+        if kind == "paired":
+            continue
         for name, m in per_method.items():
-            print(f"{kind:14s} {name:28s} pairs={m['pairs']:5d} <0.05={m['under_0.05']:.3f} "
-                  f"median={m['median']:.4f} auc={m['auc_0.10']:.3f}")
+            lo, hi = m["ci95"]["under_0.05"]
+            print(f"{kind:30s} {name:24s} pairs={m['pairs']:5d} <0.05={m['under_0.05']:.3f} "
+                  f"[{lo:.3f}, {hi:.3f}] median={m['median']:.4f} auc={m['auc_0.10']:.3f}")
+    for kind, table in metrics["paired"].items():
+        for label, d in table.items():
+            f = d["under_0.05"]
+            print(f"{kind:30s} {label:24s} <0.05 difference {f['difference']:+.3f} "
+                  f"[{f['low']:+.3f}, {f['high']:+.3f}] (paired, same pairs)")
     print(f"wrote {out / 'cdf.png'} and {out / 'metrics.json'}")
     return 0
 

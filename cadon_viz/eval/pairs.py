@@ -89,3 +89,23 @@ def pair_error(pair: EvalPair, predicted_uv: np.ndarray, width: int, height: int
     """Distance from a predicted match to the nearest acceptable answer, over the diagonal."""
     d = np.linalg.norm(pair.target_uv - np.asarray(predicted_uv, dtype=np.float64), axis=1)
     return float(d.min() / np.hypot(width, height))
+
+
+def same_instance(content: KeypointFile, pairs: list[EvalPair]) -> np.ndarray:
+    """``bool (P,)``: the target holds the query's own object instance (not just its category).
+
+    Instances are compared by their instance class name (``Instance.object``); a pair whose
+    query or target instances carry no name counts as not the same instance.
+    """
+    cats = {c.name: c.id for c in content.categories}
+    objects: dict[tuple[int, int], set[str]] = {}
+    for inst in content.instances:
+        if inst.object is not None:
+            objects.setdefault((inst.image, inst.category), set()).add(inst.object)
+    out = np.zeros(len(pairs), dtype=bool)
+    for i, pair in enumerate(pairs):
+        cat = cats.get(pair.category)
+        query = objects.get((pair.query_image, cat), set())
+        target = objects.get((pair.target_image, cat), set())
+        out[i] = bool(query & target)
+    return out

@@ -27,11 +27,20 @@ def _figure(src: Path, out_dir: Path, name: str) -> str:
     return f"![{name}]({name})"
 
 
+def _interval(m: dict, key: str, digits: int = 3) -> str:
+    lo, hi = m.get("ci95", {}).get(key, (None, None))
+    value = f"{m[key]:.{digits}f}"
+    return value if lo is None else f"{value} [{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
 def _correspondence(folder: Path, out_dir: Path, tag: str) -> list[str]:
     metrics = json.loads((folder / "metrics.json").read_text())
+    paired = metrics.pop("paired", {})
     lines = [f"```bash\n{_command(folder)}\n```", ""]
     if (folder / "cdf.png").is_file():
         lines += [_figure(folder / "cdf.png", out_dir, f"{tag}_cdf.png"), ""]
+    if any("ci95" in m for per in metrics.values() for m in per.values()):
+        lines += ["Brackets: 95% bootstrap intervals over the keypoint pairs.", ""]
     for kind, per_method in metrics.items():
         lines += [f"**{kind.replace('_', '-')} targets**", "",
                   "| method | pairs | <0.01 | <0.02 | <0.05 | <0.10 | median | AUC@0.10 | "
@@ -42,9 +51,18 @@ def _correspondence(folder: Path, out_dir: Path, tag: str) -> list[str]:
             mm = m.get("median_3d_m", float("nan")) * 1000
             lines.append(
                 f"| {name} | {m['pairs']} | {m['under_0.01']:.3f} | {m['under_0.02']:.3f} | "
-                f"{m['under_0.05']:.3f} | {m['under_0.10']:.3f} | {m['median']:.4f} | "
-                f"{m['auc_0.10']:.3f} | {mm:.1f} |"
+                f"{_interval(m, 'under_0.05')} | {m['under_0.10']:.3f} | "
+                f"{_interval(m, 'median', 4)} | {_interval(m, 'auc_0.10')} | {mm:.1f} |"
             )
+        lines.append("")
+    for kind, table in paired.items():
+        lines += [f"**paired differences, {kind.replace('_', '-')} targets** (same pairs, "
+                  "95% bootstrap interval)", "",
+                  "| difference | <0.05 | median | AUC@0.10 |", "|---|---|---|---|"]
+        for label, d in table.items():
+            cells = [f"{d[k]['difference']:+.3f} [{d[k]['low']:+.3f}, {d[k]['high']:+.3f}]"
+                     for k in ("under_0.05", "median", "auc_0.10")]
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
         lines.append("")
     return lines
 
