@@ -153,3 +153,14 @@ def test_soft_run_logs_the_graph_to_rerun(spheres, tmp_path):
     graph = " ".join(components.get("/graph", set()))
     assert "GraphNodes" in graph and "GraphEdges" in graph, components.keys()
     assert any(p.startswith("/loss") for p in components)
+
+
+def test_soft_weight_scales_the_cross_sequence_term(spheres):
+    config = dataclasses.replace(
+        SMALL, class_aware=dataclasses.replace(SMALL.class_aware, soft_weight=0.25))
+    sampler = SoftSampler(context(spheres, config), ground_truth_negatives)
+    batch = sampler.sample(0, step_random(0, 0, 0, torch.device("cpu")))
+    scales = {t.name: t.scale for t in batch.terms}
+    assert scales["nonmatch_negative"] == 0.25 and scales["match"] == 1.0
+    with pytest.raises(ValueError, match="soft_weight"):
+        ClassAwareConfig(soft_weight=-1.0)

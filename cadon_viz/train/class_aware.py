@@ -177,6 +177,7 @@ class SoftSampler(DonSampler):
         self.graph = getattr(self.negative, "graph", None)
         self.frames_per_scene = np.array([len(s.frames) for s in self.scenes])
         self.negative_pairs = context.config.sampling.num_nonmatch_object
+        self.negative_scale = context.config.class_aware.soft_weight
 
     def sample(self, step: int, random: StepRandom) -> Batch:
         chosen = self.draw_pairs(random)
@@ -195,7 +196,8 @@ class SoftSampler(DonSampler):
         pairs = object_pixel_pairs(masks_a, masks_n, self.negative_pairs, random.device)
         w = torch.as_tensor(weights, device=self.device)[pairs.pair]
         negative = PairTerm("nonmatch_negative", "nonmatch", pairs.pair, pairs.uv_a,
-                            pairs.pair + 2 * p, pairs.uv_b, weight=w)
+                            pairs.pair + 2 * p, pairs.uv_b, weight=w,
+                            scale=self.negative_scale)
         info = {
             "frames": [(self.scenes[s].name, self.scenes[n].name) for (s, _, _), (n, _) in
                        zip(chosen, negatives, strict=True)],

@@ -36,6 +36,8 @@ class ClassAwareConfig:
         projection_steps: Training steps of DON+Hard's projection net.
         own_positive: Share of DON+Hard's projection-net triplets whose positive is another
             frame of the anchor's own sequence (the rest walk the graph).
+        soft_weight: Scale of DON+Soft's cross-sequence term ``c L_nonmatch(A, N)`` against
+            the DON terms (the paper's loss: 1).
         graph: The similarity graph's build and walk parameters (lambda, N_l, N_g, the W+
             kind, the walk's p and length, the negative draw); the seed is the run's.
     """
@@ -46,6 +48,7 @@ class ClassAwareConfig:
     classes: int = 2
     projection_steps: int = 500
     own_positive: float = 0.5
+    soft_weight: float = 1.0
     graph: GraphConfig = field(default_factory=GraphConfig)
 
     def __post_init__(self) -> None:
@@ -57,6 +60,8 @@ class ClassAwareConfig:
         if not 0.0 <= self.own_positive <= 1.0:
             raise ValueError(f"class_aware.own_positive must lie in [0, 1], got "
                              f"{self.own_positive}")
+        if not self.soft_weight >= 0:
+            raise ValueError(f"class_aware.soft_weight must be >= 0, got {self.soft_weight}")
         if self.max_frames is not None and self.max_frames < 1:
             raise ValueError(f"class_aware.max_frames must be >= 1, got {self.max_frames}")
 
