@@ -17,12 +17,9 @@ Why processes, and why this hand-over:
 
 from __future__ import annotations
 
-import contextlib
 import mmap
 import multiprocessing
 import os
-import pickle
-import signal
 from collections import deque
 from collections.abc import Iterator
 from concurrent.futures import Future
@@ -33,6 +30,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from cadon_viz.sim.truth import FrameTruth, RenderedFrame, truth_and_files
+from cadon_viz.sim.worker_side import idle_priority, messages, portable, quiet_end
 
 if TYPE_CHECKING:
     from cadon_viz.sim.world import World, WorldConfig
@@ -291,17 +289,17 @@ class _Link:
 
 def _serve(conn) -> None:
     """A worker's loop: frames in, ``(ok, keypoints or exception)`` out; None stops it."""
-    with _quiet_end():
+    with quiet_end():
         _serve_frames(conn)
 
 
 def _serve_frames(conn) -> None:
     import cadon_viz.data.writer  # noqa: F401 - imported before the first frame
 
-    _idle_priority()
+    idle_priority()
     slots: dict[int, mmap.mmap] = {}
     conn.send((True, None))  # ready: imports done
-    for message in _messages(conn):
+    for message in messages(conn):
         if message[0] == "slot":
             _, slot, nbytes = message
             fd = reduction.recv_handle(conn)
@@ -317,7 +315,7 @@ def _serve_frames(conn) -> None:
                       for name, (offset, shape, dtype) in zip(_ARRAYS, specs, strict=True)}
             conn.send((True, truth_and_files(replace(frame, **arrays), truth)))
         except Exception as exc:  # noqa: BLE001 - sent back to the render loop
-            conn.send((False, _portable(exc)))
+            conn.send((False, portable(exc)))
 
 
 def _reach_inline(world: World, candidates, frames: int):
@@ -359,52 +357,10 @@ class _ViewFinder:
 def _serve_views(conn, config: WorldConfig) -> None:
     from cadon_viz.sim.world import World
 
-    _idle_priority()
-    with _quiet_end(), World(config, renderer="none") as world:
+    idle_priority()
+    with quiet_end(), World(config, renderer="none") as world:
         conn.send(("ready",))  # the robot is loaded
-        for request, candidates, frames in _messages(conn):
+        for request, candidates, frames in messages(conn):
             for T, q in _reach_inline(world, candidates, frames):
                 conn.send((request, T, q))
             conn.send((request,))
-
-
-@contextlib.contextmanager
-def _quiet_end() -> Iterator[None]:
-    """A worker's body: Ctrl+C is left to the render loop (which closes the workers), and
-    a render loop that went away (killed) ends the worker without a traceback."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    except OSError:  # BrokenPipeError, ConnectionResetError: nobody is listening any more
-        pass
-
-
-def _idle_priority() -> None:
-    """Runs this process only on cores nothing else wants (Linux; where a sandbox
-    refuses, it keeps its priority)."""
-    if hasattr(os, "SCHED_IDLE"):
-        try:
-            os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
-        except OSError:
-            pass
-
-
-def _portable(exc: Exception) -> Exception:
-    """``exc`` if it survives the trip through the pipe, else a RuntimeError that says it."""
-    try:
-        pickle.loads(pickle.dumps(exc))
-    except Exception:  # noqa: BLE001 - any pickling failure
-        return RuntimeError(f"{type(exc).__name__}: {exc}")
-    return exc
-
-
-def _messages(conn):
-    """A worker's requests, until the render loop sends None or goes away."""
-    while True:
-        try:
-            message = conn.recv()
-        except (EOFError, OSError):  # the render loop closed its end or was killed
-            return
-        if message is None:
-            return
-        yield message
