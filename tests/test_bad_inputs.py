@@ -8,11 +8,13 @@ from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
 import torch
+import tyro
 from bad_input_support import (
     edit_json,
     error_line,
@@ -288,3 +290,20 @@ def test_ship_with_a_malformed_metrics_file(capsys, tmp_path, ckpt, content, wor
     line = error_line(text)
     assert code == 1 and f"--metrics {metrics}" in line and words in line, line
     assert not os.path.exists(tmp_path / "x.json")
+
+
+# --------------------------------------------------------------------------- the entry point
+
+
+def test_an_os_error_anywhere_is_one_line_naming_the_file(capsys, monkeypatch, tmp_path):
+    import errno
+
+    import cadon_viz.data.commands as commands
+
+    def check(dataset: tyro.conf.Positional[Path]) -> int:
+        """Stands in for a command that hits a full disk."""
+        raise OSError(errno.ENOSPC, "No space left on device", str(dataset / "x.png"))
+
+    monkeypatch.setattr(commands, "check", check)
+    code, text = run_cli(capsys, "check", tmp_path)
+    assert code == 1 and error_line(text) == f"ERROR {tmp_path / 'x.png'}: no space left on device"
