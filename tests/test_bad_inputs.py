@@ -127,9 +127,11 @@ def test_train_on_scenes_without_frames_says_so(capsys, tmp_path, empty_ds):
 # --------------------------------------------------------------------------- output folders
 
 
-@pytest.mark.parametrize("command", ["train", "generate", "benchmark", "eval", "tsne"])
+@pytest.mark.parametrize("command",
+                         ["train", "generate", "benchmark", "eval", "tsne", "classify"])
 def test_read_only_output_fails_before_any_work(capsys, monkeypatch, tmp_path, ds, bench,
                                                 ckpt, command):
+    import cadon_viz.eval.classify as classify
     import cadon_viz.eval.correspondence as correspondence
     import cadon_viz.sim.presets as presets
     import cadon_viz.train.loop as loop
@@ -138,7 +140,7 @@ def test_read_only_output_fails_before_any_work(capsys, monkeypatch, tmp_path, d
         raise AssertionError("work started before the output was checked")
 
     for module, name in ((loop, "run_training"), (presets, "generate_dataset"),
-                         (correspondence, "evaluate")):
+                         (correspondence, "evaluate"), (classify, "classify_table")):
         monkeypatch.setattr(module, name, computed)
     out = read_only(tmp_path / "ro", monkeypatch) / "out"
     args = {
@@ -147,6 +149,7 @@ def test_read_only_output_fails_before_any_work(capsys, monkeypatch, tmp_path, d
         "benchmark": ["benchmark", ds, "--out", out / "keypoints.json"],
         "eval": ["eval", "correspondence", "--benchmark", bench, "--daisy", "--out", out],
         "tsne": ["eval", "tsne", ds, "--models", ckpt, "--out", out],
+        "classify": ["eval", "classify", ds, "--featurisers", "raw", "--out", out],
     }[command]
     code, text = run_cli(capsys, *args)
     assert code == 1 and "cannot write there" in error_line(text), text

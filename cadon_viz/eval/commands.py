@@ -156,9 +156,11 @@ def classify(
 
     from cadon_viz.data import Dataset, DatasetError
     from cadon_viz.data.layout import atomic_write_text
+    from cadon_viz.errors import writable_dir
     from cadon_viz.eval.classify import classify_table, markdown_table
     from cadon_viz.graph.features import FeaturiserConfig, FeaturiserError, make_featuriser
 
+    writable_dir(out)  # before any input is scored
     if featurisers is None:
         featurisers = ("raw", "resnet50-random", "contrastive", "shape-colour")
         featurisers += ("masked-descriptor",) if weights is not None else ()
