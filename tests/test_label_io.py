@@ -73,7 +73,7 @@ def test_export_validates_and_import_round_trips(setup, tmp_path):
     assert box.object_id == 2
 
     fresh = LabelStore(tmp_path / "reimported")
-    fresh.apply_many(edits_from_keypoints(out))
+    fresh.apply_many(edits_from_keypoints(out)[0])
     again = fresh.labels()
     original = store.labels()
     assert set(again) == set(original)

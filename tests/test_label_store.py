@@ -32,7 +32,7 @@ def test_torn_last_line_is_ignored(tmp_path):
 
 def test_corrupt_middle_line_is_a_clear_error(tmp_path):
     (tmp_path / JOURNAL).write_text("not json\n")
-    with pytest.raises(DatasetError, match="journal line is corrupt"):
+    with pytest.raises(DatasetError, match="journal line 1 .byte offset 0. is corrupt"):
         LabelStore(tmp_path)
 
 

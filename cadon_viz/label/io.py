@@ -11,6 +11,7 @@ A schema (``labelling/schemas/NAME.yaml``) names the keypoints of each category:
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
@@ -123,8 +124,10 @@ def export_keypoints(
     )
 
 
-def edits_from_keypoints(path: Path | str) -> list[Edit]:
-    """Edits that recreate every labelled keypoint of a keypoints.json file."""
+def edits_from_keypoints(path: Path | str) -> tuple[list[Edit], Path | None]:
+    """Edits that recreate every labelled keypoint of a keypoints.json file, and the
+    dataset root the file records (None if it records none)."""
+    path = Path(path)
     content = load_keypoints(path)
     edits = []
     for k in content.keypoints:
@@ -138,7 +141,11 @@ def edits_from_keypoints(path: Path | str) -> list[Edit]:
                   content.provenance.annotator, content.provenance.time),
             client="import",
         ))
-    return edits
+    root = None
+    if content.dataset:
+        root = Path(content.dataset)
+        root = root if root.is_absolute() else path.parent / root
+    return edits, root
 
 
 def edits_from_don_yaml(path: Path | str, schema: Schema, category: str,
@@ -178,6 +185,58 @@ def edits_from_don_yaml(path: Path | str, schema: Schema, category: str,
                                   Label(category, u, v, 2, "dense-object-nets", now_iso()),
                                   client="import"))
     return edits
+
+
+def edit_problems(edits: list[Edit], dataset: Dataset, schema: Schema | None) -> list[str]:
+    """Why each imported edit would not make a valid label (empty when all are fine).
+
+    Checks that the scene and frame exist, the position is finite and inside the image
+    (docs/keypoints.md), the visibility is 1 or 2, and, with a schema, that the category
+    and keypoint name are in it.
+    """
+    problems = []
+    scenes = {s.name: s for s in dataset.scenes}
+    for i, edit in enumerate(edits):
+        key, label = edit.key, edit.label
+        where = f"keypoint {i} ({key.scene} frame {key.frame}, {key.name!r})"
+        scene = scenes.get(key.scene)
+        if scene is None:
+            problems.append(f"{where}: no scene {key.scene!r} in {dataset.root}")
+            continue
+        if key.frame not in scene.poses:
+            problems.append(f"{where}: scene {key.scene} has no frame {key.frame}")
+            continue
+        if label is None:
+            continue
+        _, width, height = scene.camera
+        if not all(math.isfinite(x) for x in (label.u, label.v)):
+            problems.append(f"{where}: position ({label.u}, {label.v}) is not finite")
+        elif not (-0.5 <= label.u < width - 0.5 and -0.5 <= label.v < height - 0.5):
+            problems.append(f"{where}: ({label.u:g}, {label.v:g}) is outside the "
+                            f"{width}x{height} image")
+        if label.visibility not in (1, 2):
+            problems.append(f"{where}: visibility must be 1 or 2, not {label.visibility}")
+        if schema is not None:
+            try:
+                names = schema.category(label.category).keypoints
+            except KeyError:
+                problems.append(f"{where}: category {label.category!r} is not in schema "
+                                f"{schema.name!r}")
+                continue
+            if key.name not in names:
+                problems.append(f"{where}: {key.name!r} is not a keypoint of "
+                                f"{label.category!r} in schema {schema.name!r}")
+    return problems
+
+
+def check_edits(edits: list[Edit], dataset: Dataset, schema: Schema | None,
+                source: Path) -> None:
+    """Raises :class:`DatasetError` naming ``source`` and the first problems, if any."""
+    problems = edit_problems(edits, dataset, schema)
+    if problems:
+        more = f" (and {len(problems) - 3} more)" if len(problems) > 3 else ""
+        raise DatasetError(source, f"{len(problems)} of {len(edits)} keypoints cannot be "
+                                   f"imported, nothing was: {'; '.join(problems[:3])}{more}")
 
 
 @dataclass(frozen=True)

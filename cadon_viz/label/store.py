@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import fcntl
 import json
+import math
 import os
 import threading
 from dataclasses import asdict, dataclass, replace
@@ -72,11 +73,51 @@ class Edit:
 
     @staticmethod
     def from_json(line: str) -> Edit:
+        """Parses one journal line.
+
+        Raises:
+            ValueError: naming the field that is missing or of the wrong type.
+        """
         raw = json.loads(line)
-        label = raw["label"]
-        return Edit(
-            LabelKey(**raw["key"]), Label(**label) if label else None, raw.get("client", "")
-        )
+        if not isinstance(raw, dict) or not isinstance(raw.get("key"), dict):
+            raise ValueError("needs a 'key' mapping")
+        k = raw["key"]
+        key = LabelKey(_field(k, "scene", str), _field(k, "frame", int),
+                       _field(k, "object_id", int), _field(k, "name", str))
+        label = raw.get("label")
+        if label is None:
+            return Edit(key, None, str(raw.get("client", "")))
+        if not isinstance(label, dict):
+            raise ValueError("'label' must be a mapping or null")
+        u, v = _field(label, "u", float), _field(label, "v", float)
+        visibility = _field(label, "visibility", int, 2)
+        if visibility not in (1, 2):
+            raise ValueError(f"'visibility' must be 1 or 2, not {visibility}")
+        return Edit(key, Label(_field(label, "category", str), u, v, visibility,
+                               _field(label, "annotator", str, "unknown"),
+                               _field(label, "time", str, "")), str(raw.get("client", "")))
+
+
+_MISSING = object()
+
+
+def _field(raw: dict, name: str, kind: type, default=_MISSING):
+    """``raw[name]`` checked to be a ``kind`` (int: not bool; float: any finite number)."""
+    if name not in raw:
+        if default is _MISSING:
+            raise ValueError(f"missing {name!r}")
+        return default
+    value = raw[name]
+    if kind is float:
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool) \
+            and math.isfinite(value)
+        if not ok:
+            raise ValueError(f"{name!r} must be a finite number, not {value!r}")
+        return float(value)
+    if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+        raise ValueError(f"{name!r} must be {'an integer' if kind is int else 'a string'}, "
+                         f"not {value!r}")
+    return value
 
 
 class LabelStore:
@@ -95,6 +136,7 @@ class LabelStore:
         self._undo: dict[str, list[tuple[LabelKey, Label | None, Label | None]]] = {}
         self._redo: dict[str, list[tuple[LabelKey, Label | None, Label | None]]] = {}
         self._offset = 0
+        self._lines = 0  # complete lines replayed so far
         self._replay()
 
     # ------------------------------------------------------------------ reading
@@ -108,15 +150,17 @@ class LabelStore:
             data = f.read()
         lines = data.split(b"\n")
         complete, tail = lines[:-1], lines[-1]  # tail: empty, or a torn line from a kill
-        for number, raw in enumerate(complete):
-            if not raw.strip():
-                continue
-            try:
-                edit = Edit.from_json(raw.decode("utf-8"))
-            except (ValueError, KeyError, TypeError) as e:
-                raise DatasetError(self.path, f"journal line is corrupt ({e}); "
-                                              f"offset {self._offset}, line {number + 1}") from None
-            self._set(edit.key, edit.label)
+        offset = self._offset
+        for number, raw in enumerate(complete, start=self._lines + 1):
+            if raw.strip():
+                try:
+                    edit = Edit.from_json(raw.decode("utf-8"))
+                except (ValueError, UnicodeDecodeError) as e:
+                    raise DatasetError(self.path, f"journal line {number} (byte offset {offset}) "
+                                                  f"is corrupt: {e}") from None
+                self._set(edit.key, edit.label)
+            offset += len(raw) + 1
+        self._lines += len(complete)
         self._offset += len(data) - len(tail)
 
     def _set(self, key: LabelKey, label: Label | None) -> None:
