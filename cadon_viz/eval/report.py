@@ -67,11 +67,40 @@ def _correspondence(folder: Path, out_dir: Path, tag: str) -> list[str]:
     return lines
 
 
+_GRAPH_FIGURES = (
+    ("edges", "pairs with W > 0"), ("edge_precision", "share of W's weight on same-category edges"),
+    ("positive_same_sequence", "walk positives in the anchor's own sequence"),
+    ("positive_same_category", "walk positives in another sequence of its category"),
+    ("positive_other_category", "walk positives in another category"),
+    ("negative_same_category", "DON+Soft negatives of the anchor's category"),
+    ("negative_other_category", "DON+Soft negatives of another category"),
+    ("classes_found", "classes found without K (Louvain)"),
+    ("class_purity", "purity of those classes"),
+)
+
+
+def _graph(path: Path) -> list[str]:
+    from cadon_viz.graph.store import load_graph
+
+    graph = load_graph(path)
+    figures = graph.diagnostics or {}
+    lines = [f"`{path.name}`: {len(graph.names)} training sequences, featuriser "
+             f"`{graph.featuriser or 'unknown'}`, config `{graph.config_json()}`.", "",
+             "| figure | value |", "|---|---|"]
+    for key, label in _GRAPH_FIGURES:
+        if figures.get(key) is not None:
+            value = figures[key]
+            lines.append(f"| {label} | {value:.3f} |" if isinstance(value, float)
+                         else f"| {label} | {value} |")
+    return [*lines, ""]
+
+
 def build_report(results: Path, out: Path, title: str = "cadon-viz results") -> Path:
     """Writes ``out`` (report.md) from every results folder under ``results``.
 
     Folders are recognised by content: ``metrics.json`` + ``cdf.png`` (correspondence),
-    ``table.md`` (classification), ``tsne_all.png`` (TSNE). ``results/notes.md``, if present,
+    ``graph.npz`` (the similarity graph's diagnostics), ``table.md`` (classification),
+    ``tsne_all.png`` (TSNE). ``results/notes.md``, if present,
     is included first (setting, scale, discussion).
     """
     out_dir = out.parent
@@ -86,6 +115,9 @@ def build_report(results: Path, out: Path, title: str = "cadon-viz results") -> 
         tag = "_".join(folder.relative_to(results).parts) or "results"
         if (folder / "metrics.json").is_file() and (folder / "cdf.png").is_file():
             lines += [f"## Correspondence: {tag}", "", *_correspondence(folder, out_dir, tag)]
+            found += 1
+        if (folder / "graph.npz").is_file():
+            lines += [f"## Similarity graph: {tag}", "", *_graph(folder / "graph.npz")]
             found += 1
         if (folder / "table.md").is_file():
             lines += [f"## Classification: {tag}", "", f"```bash\n{_command(folder)}\n```", "",

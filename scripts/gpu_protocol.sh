@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# The paper-scale cans-books protocol on one GPU: ResNet-34, 640x480, 3,500 iterations at
+# lr 1e-4 (decay 0.9 every 250), DON and DON+Soft, one seed, then the keypoint benchmark and
+# the correspondence evaluation with intervals. Prints the time each stage took.
+#
+#   scripts/gpu_protocol.sh                       # on a GPU machine (aimed at < 10 min)
+#   ITERATIONS=3 WIDTH=160 HEIGHT=120 BACKBONE=resnet18 scripts/gpu_protocol.sh   # CPU smoke
+#
+# No ImageNet weights (none can be downloaded): the backbone starts from random weights.
+# Outputs: $RUNS/{don,don-soft}, $RESULTS/{keypoints.json,correspondence/}, $RESULTS/times.txt.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+V=${VENV:-.venv}/bin
+ITERATIONS=${ITERATIONS:-3500}
+WIDTH=${WIDTH:-640}
+HEIGHT=${HEIGHT:-480}
+BACKBONE=${BACKBONE:-resnet34}
+BATCH=${BATCH:-4}
+SEED=${SEED:-0}
+DATA=${DATA:-/tmp/cb_${WIDTH}x${HEIGHT}}
+RUNS=${RUNS:-runs/gpu/cb_${WIDTH}x${HEIGHT}}
+RESULTS=${RESULTS:-results/gpu/cb_${WIDTH}x${HEIGHT}}
+DEVICE=${DEVICE:-}
+mkdir -p "$RESULTS"
+times="$RESULTS/times.txt"
+: > "$times"
+t0=$(date +%s)
+stage() {  # stage NAME COMMAND...: runs it and records its wall time
+  local name=$1 start
+  shift
+  start=$(date +%s)
+  "$@"
+  echo "$name $(( $(date +%s) - start )) s" | tee -a "$times"
+}
+
+if command -v nvidia-smi >/dev/null 2>&1; then
+  nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee -a "$times"
+fi
+stage generate "$V/cadon-viz" generate --out "$DATA" --preset cans-books --seed 0 \
+  --width "$WIDTH" --height "$HEIGHT"
+device_arg=()
+[ -n "$DEVICE" ] && device_arg=(--device "$DEVICE")
+common=(--iterations "$ITERATIONS" --lr 1e-4 --batch-size "$BATCH" --seed "$SEED"
+  --network.backbone "$BACKBONE" --network.no-imagenet --no-progress
+  --checkpoint-every 500 "${device_arg[@]}")
+stage train-don "$V/cadon-viz" train "$DATA" --variant don --out "$RUNS/don" "${common[@]}"
+stage train-don-soft "$V/cadon-viz" train "$DATA" --variant don-soft --out "$RUNS/don-soft" \
+  "${common[@]}"
+stage benchmark "$V/cadon-viz" benchmark "$DATA" --out "$RESULTS/keypoints.json" \
+  --frames-per-scene 4
+stage eval "$V/cadon-viz" eval correspondence --benchmark "$RESULTS/keypoints.json" \
+  --models "$RUNS/don" "$RUNS/don-soft" --reference don --out "$RESULTS/correspondence"
+echo "total $(( $(date +%s) - t0 )) s" | tee -a "$times"
