@@ -30,11 +30,11 @@ from cadon_viz.label.pure import (
     next_name,
     object_title,
     progress_text,
-    sim_labels,
     snap,
     step_image,
 )
-from cadon_viz.label.store import Edit, Label, LabelKey
+from cadon_viz.label.review import Review
+from cadon_viz.label.store import Label, LabelKey
 from cadon_viz.viz.cache import frame_label
 from cadon_viz.viz.panels import Panel
 from cadon_viz.viz.pure import ImagePlane, matrix_to_wxyz, ray_to_uv, wall_pose
@@ -93,6 +93,7 @@ class LabelPanel(Panel):
                 "Edit", ("Toggle occluded", "Delete", "Accept", "Accept object"))
             self.history_bg = client.gui.add_button_group("History", ("Undo", "Redo"))
             self.import_btn = client.gui.add_button("Import simulation labels")
+            self.review = Review(self)
             self.names_cb = client.gui.add_checkbox("Show names", True)
             self.annotator_txt = client.gui.add_text("Annotator", labels.annotator)
             self.status_md = client.gui.add_markdown("Click the image to label it.")
@@ -240,6 +241,8 @@ class LabelPanel(Panel):
                 self.name_dd.value = self.name
             verb = "placed" if before is None else "moved"
             self._saved(f"{verb} `{key.name}` of #{key.object_id} at ({u:.1f}, {v:.1f})")
+            if before is not None and before.annotator == SIMULATION:
+                self.review.select_next(key)  # a moved proposal is reviewed: go on
 
     def pick(self, u: float, v: float) -> None:
         """Selects the object under ``(u, v)`` and returns to Place mode."""
@@ -344,22 +347,7 @@ class LabelPanel(Panel):
 
     def import_simulation(self) -> None:
         """Adds the simulated keypoints of this frame where it has no label yet."""
-        with self.lock:
-            scene = self.ctx.dataset.scene(self.image[0])
-            try:
-                sims = sim_labels(scene, self.image[1], self.schema)
-            except DatasetError as e:
-                self.status_md.content = f"No simulation labels here: {e}"
-                return
-            have = image_labels(self.labels.store.labels(), self.image)
-            new = [Edit(k, v, self.client_key) for k, v in sorted(sims.items()) if k not in have]
-            try:
-                self.labels.store.apply_many(new)
-            except OSError as e:
-                self.status_md.content = f"**NOT saved**: {e}"
-                return
-            self._saved(f"imported {len(new)} simulation labels (kept {len(sims) - len(new)} "
-                        "existing); review them: Select, then move or Accept")
+        self.review.import_proposals()
 
     # ----------------------------------------------------------------- drawing
 

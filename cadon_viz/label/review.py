@@ -1,0 +1,208 @@
+"""Keyboard review of proposed (simulation) keypoints: one key press per proposal.
+
+The panel gains a *Review* row of buttons and a small script in the page that turns key
+presses into clicks on them (and on the panel's other buttons), so every key goes the
+same way as a mouse click and is journalled the same way:
+
+=================  ===============================================================
+Enter or Space     accept the selected proposal and select the next one
+Delete, Backspace  delete it and select the next one
+or x
+arrow keys         move the selected keypoint by one image pixel
+click the image    move it to the click (a moved proposal then selects the next)
+s                  skip: select the next proposal without deciding
+o                  toggle occluded
+z / y              undo / redo
+i                  add this frame's simulation labels as proposals
+n / p              next / previous image
+=================  ===============================================================
+
+After the last proposal of an image the next image that has proposals opens. Keys
+typed into a text field (the annotator's name) are left alone.
+"""
+
+from __future__ import annotations
+
+import html
+from typing import TYPE_CHECKING
+
+from cadon_viz.data.errors import DatasetError
+from cadon_viz.label.pure import SIMULATION, ImageKey, image_labels, sim_labels
+from cadon_viz.label.store import Edit, Label, LabelKey
+
+if TYPE_CHECKING:
+    from cadon_viz.label.io import Schema
+    from cadon_viz.label.panel import LabelPanel
+
+ACCEPT, DELETE, SKIP, NEXT_IMAGE = "Accept & next", "Delete & next", "Skip", "Next image"
+NUDGES = {"←": (-1.0, 0.0), "→": (1.0, 0.0), "↑": (0.0, -1.0), "↓": (0.0, 1.0)}
+KEYS = {  # KeyboardEvent.key -> the button it clicks
+    "Enter": ACCEPT, " ": ACCEPT, "Delete": DELETE, "Backspace": DELETE, "x": DELETE,
+    "s": SKIP, "n": NEXT_IMAGE, "p": "Prev", "o": "Toggle occluded", "z": "Undo",
+    "y": "Redo", "i": "Import simulation labels", "ArrowLeft": "←", "ArrowRight": "→",
+    "ArrowUp": "↑", "ArrowDown": "↓",
+}
+HELP = ("**Keys**: Enter accept & next · Delete/x delete & next · arrows move 1 px · "
+        "click moves · s skip · o occluded · z undo · y redo · i import proposals · "
+        "n/p next/previous image")
+# a 1x1 transparent GIF: its onload runs once the panel's HTML is in the page
+_PIXEL = "data:image/gif;base64,R0lGODlhAQABAIAAAAAAAP///yH5BAEAAAAALAAAAAABAAEAAAIBRAA7"
+
+
+def key_script(keys: dict[str, str]) -> str:
+    """JavaScript that clicks the button named ``keys[event.key]`` on each key press
+    (installed once per page; keys in text fields and with Ctrl/Alt/Meta are ignored)."""
+    table = ",".join(f"{_js(k)}:{_js(v)}" for k, v in keys.items())
+    return (
+        "if(!window.cadonKeys){window.cadonKeys={" + table + "};"
+        "window.addEventListener('keydown',function(e){"
+        "var t=e.target,n=t&&t.tagName;"
+        "if(n==='INPUT'||n==='TEXTAREA'||n==='SELECT'||(t&&t.isContentEditable))return;"
+        "if(e.ctrlKey||e.altKey||e.metaKey)return;"
+        "var name=window.cadonKeys[e.key];if(!name)return;"
+        "var b=Array.prototype.find.call(document.querySelectorAll('button'),"
+        "function(x){return x.textContent.trim()===name;});"
+        "if(!b)return;e.preventDefault();e.stopImmediatePropagation();b.click();},true);}"
+    )
+
+
+def key_html(keys: dict[str, str] = KEYS) -> str:
+    """The panel HTML that installs :func:`key_script` in the page."""
+    return (f'<img alt="" width="1" height="1" style="position:absolute;opacity:0" '
+            f'src="{_PIXEL}" onload="{html.escape(key_script(keys), quote=True)}">')
+
+
+def _js(text: str) -> str:
+    return "'" + text.replace("\\", "\\\\").replace("'", "\\'") + "'"
+
+
+def review_order(labels: dict[LabelKey, Label], schema: Schema) -> list[LabelKey]:
+    """Keys of one frame in review order: by object, then the schema's keypoint order."""
+    def rank(key: LabelKey) -> tuple[int, int, str]:
+        try:
+            names = schema.category(labels[key].category).keypoints
+            index = names.index(key.name) if key.name in names else len(names)
+        except KeyError:
+            index = 1 << 20
+        return key.object_id, index, key.name
+
+    return sorted(labels, key=rank)
+
+
+def next_proposal(labels: dict[LabelKey, Label], schema: Schema,
+                  after: LabelKey | None) -> LabelKey | None:
+    """The first simulation label after ``after`` in :func:`review_order` (wrapping)."""
+    order = review_order(labels, schema)
+    start = order.index(after) + 1 if after in order else 0
+    for i in range(len(order)):
+        key = order[(start + i) % len(order)]
+        if labels[key].annotator == SIMULATION and key != after:
+            return key
+    return None
+
+
+def next_image_with_proposals(labels: dict[LabelKey, Label], images: list[ImageKey],
+                              current: ImageKey) -> ImageKey | None:
+    """The first image after ``current`` (wrapping) holding a simulation label."""
+    pending = {(k.scene, k.frame) for k, v in labels.items() if v.annotator == SIMULATION}
+    start = images.index(current) + 1 if current in images else 0
+    for i in range(len(images)):
+        image = images[(start + i) % len(images)]
+        if image in pending and image != current:
+            return image
+    return None
+
+
+class Review:
+    """The review controls of one panel (see the module docstring)."""
+
+    def __init__(self, panel: LabelPanel):
+        self.panel = panel
+        gui = panel.client.gui
+        self.buttons = gui.add_button_group("Review", (ACCEPT, DELETE, SKIP, NEXT_IMAGE))
+        self.nudge = gui.add_button_group("Move 1 px", tuple(NUDGES))
+        self.help = gui.add_markdown(HELP)
+        self.keys = gui.add_html(key_html())
+        self.buttons.on_click(lambda e: self.act(str(e.target.value)))
+        self.nudge.on_click(lambda e: self.move_by(*NUDGES[str(e.target.value)]))
+
+    def act(self, action: str) -> None:
+        p = self.panel
+        with p.lock:
+            if action == NEXT_IMAGE:
+                p.go_to("Next")
+                self.select_next(None)
+                return
+            key = p.target
+            label = p.labels.store.get(key) if key is not None else None
+            if action == ACCEPT and label is not None and label.annotator == SIMULATION:
+                if not p._write(key, Label(label.category, label.u, label.v, label.visibility,
+                                           p._annotator()), f"accepted `{key.name}`"):
+                    return
+            elif action == DELETE and label is not None:
+                if not p._write(key, None, f"deleted `{key.name}` of #{key.object_id}"):
+                    return
+            self.select_next(key)
+
+    def move_by(self, du: float, dv: float) -> None:
+        """Moves the selected keypoint by ``(du, dv)`` pixels (kept inside the image)."""
+        p = self.panel
+        with p.lock:
+            key = p.target
+            label = p.labels.store.get(key) if key is not None else None
+            if label is None:
+                p.status_md.content = "The selected keypoint has no label to move."
+                return
+            u = min(max(label.u + du, -0.5), p.plane.width - 0.6)
+            v = min(max(label.v + dv, -0.5), p.plane.height - 0.6)
+            p._write(key, Label(label.category, u, v, label.visibility, p._annotator()),
+                     f"moved `{key.name}` of #{key.object_id} to ({u:.1f}, {v:.1f})")
+
+    def import_proposals(self) -> None:
+        """Adds this frame's simulation labels as proposals where it has no label yet,
+        then selects the first proposal of the chosen object."""
+        p = self.panel
+        with p.lock:
+            try:
+                sims = sim_labels(p.ctx.dataset.scene(p.image[0]), p.image[1], p.schema)
+            except DatasetError as e:
+                p.status_md.content = f"No simulation labels here: {e}"
+                return
+            have = image_labels(p.labels.store.labels(), p.image)
+            new = [Edit(k, v, p.client_key) for k, v in sorted(sims.items()) if k not in have]
+            try:
+                p.labels.store.apply_many(new)
+            except (OSError, DatasetError) as e:
+                p.status_md.content = f"**NOT saved**: {e}"
+                return
+            p._saved(f"imported {len(new)} simulation labels (kept {len(sims) - len(new)} "
+                     "existing); review them: Enter accepts, x deletes, a click moves")
+            self.select_first(p.object_id)
+
+    def select_first(self, object_id: int | None) -> None:
+        """Selects the first proposal of ``object_id`` (else of the image), if any."""
+        p = self.panel
+        here = image_labels(p.labels.store.labels(), p.image)
+        mine = {k: v for k, v in here.items() if k.object_id == object_id}
+        key = next_proposal(mine, p.schema, None) or next_proposal(here, p.schema, None)
+        if key is not None:
+            p.select(key.object_id, key.name)
+
+    def select_next(self, after: LabelKey | None) -> None:
+        """Selects the next proposal of this image, else opens the next image with one."""
+        p = self.panel
+        labels = p.labels.store.labels()
+        here = image_labels(labels, p.image)
+        key = next_proposal(here, p.schema, after)
+        if key is None:
+            image = next_image_with_proposals(labels, p.images, p.image)
+            if image is None:  # keep the "Saved" of the last decision in view
+                p.status_md.content = f"{p.status_md.content} · No proposals left to review."
+                return
+            p.open_image(image)
+            here = image_labels(labels, image)
+            key = next_proposal(here, p.schema, None)
+        p.select(key.object_id, key.name)
+        left = sum(v.annotator == SIMULATION for v in labels.values())
+        p.mode_md.content = f"Reviewing `{key.name}` of #{key.object_id}: {left} proposals " \
+                            "left. " + p.mode_md.content
