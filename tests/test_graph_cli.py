@@ -158,3 +158,4 @@ def test_cli_graph_errors(tmp_path, capsys):
         main(["graph", str(tmp_path / "nowhere"), "--out", str(tmp_path / "g.npz")])
     assert e.value.code == 1
     assert "dataset folder does not exist" in capsys.readouterr().out
+

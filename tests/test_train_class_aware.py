@@ -164,3 +164,18 @@ def test_soft_weight_scales_the_cross_sequence_term(spheres):
     assert scales["nonmatch_negative"] == 0.25 and scales["match"] == 1.0
     with pytest.raises(ValueError, match="soft_weight"):
         ClassAwareConfig(soft_weight=-1.0)
+
+
+@pytest.mark.parametrize("content", [None, b"not a zip file"])
+def test_train_with_a_missing_or_corrupt_graph_is_one_error_line(spheres, tmp_path, capsys,
+                                                                 content):
+    graph = tmp_path / "graph.npz"
+    if content is not None:
+        graph.write_bytes(content)
+    with pytest.raises(SystemExit) as e:
+        main(["train", str(spheres.root), "--out", str(tmp_path / "run"), "--variant", "don-soft",
+              "--iterations", "1", "--graph", str(graph), "--no-progress",
+              "--network.backbone", "resnet18", "--network.no-imagenet"])
+    assert e.value.code == 1
+    out = capsys.readouterr().out
+    assert f"ERROR {graph}" in out and "Traceback" not in out

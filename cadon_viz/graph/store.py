@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from cadon_viz.data.layout import atomic_write_bytes
+from cadon_viz.errors import UserError
 from cadon_viz.graph.similarity import GraphConfig, SimilarityGraph
 
 FORMAT_VERSION = 1
@@ -25,10 +26,11 @@ _ARRAYS = (
 _REQUIRED = ("format_version", "names", "config", "featuriser", *_ARRAYS)
 
 
-class GraphFileError(ValueError):
+class GraphFileError(UserError, ValueError):
     """A graph file that cannot be read; the message starts with its path.
 
-    A ``ValueError``, so commands that report bad input values report it the same way.
+    A :class:`cadon_viz.errors.UserError` (one ERROR line from every command) and a
+    ``ValueError``, so callers that catch bad input values catch it too.
     """
 
     def __init__(self, path: Path | str, reason: str):
