@@ -70,6 +70,12 @@ PRESETS: dict[str, Preset] = {
     "cans-books": Preset("cans-books", categories=("can", "book"), per_category=5, sequences=30,
                          frames=24, test_sequences=8, clutter_scenes=10, clutter_frames=10,
                          clutter_objects=5, clutter_distractors=2, width=640, height=480),
+    # two held-out instances per category: single-object test pairs include pairs between
+    # two instances the network never saw (class-level pairs, as in the paper)
+    "cans-books-2": Preset("cans-books-2", categories=("can", "book"), per_category=5,
+                           sequences=30, frames=24, test_sequences=8, held_out=2,
+                           clutter_scenes=10, clutter_frames=10, clutter_objects=5,
+                           clutter_distractors=2, width=640, height=480),
 }
 
 
