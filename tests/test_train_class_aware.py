@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
 
@@ -179,3 +180,27 @@ def test_train_with_a_missing_or_corrupt_graph_is_one_error_line(spheres, tmp_pa
     assert e.value.code == 1
     out = capsys.readouterr().out
     assert f"ERROR {graph}" in out and "Traceback" not in out
+
+
+def test_separate_negatives_run_the_negatives_through_their_own_forward_pass(spheres):
+    from cadon_viz.train.loop import train_step
+
+    config = dataclasses.replace(
+        SMALL, class_aware=dataclasses.replace(SMALL.class_aware, separate_negatives=True))
+    batch = SoftSampler(context(spheres, config), ground_truth_negatives).sample(
+        0, step_random(0, 0, 0, torch.device("cpu")))
+    p = SMALL.batch_size
+    assert batch.groups == (2 * p, p) and len(batch.images) == 3 * p
+    joint = dataclasses.replace(batch, groups=None)
+    bn = torch.nn.Sequential(torch.nn.Conv2d(3, 5, 1), torch.nn.BatchNorm2d(5))
+
+    def descriptors(b):
+        torch.manual_seed(0)
+        model = copy.deepcopy(bn).train()
+        optimiser = torch.optim.SGD(model.parameters(), lr=0.0)
+        return train_step(model, optimiser, b, 0.5)[2]
+
+    grouped = descriptors(batch)
+    expected = torch.cat([bn.train()(batch.images[: 2 * p]), bn.train()(batch.images[2 * p:])])
+    torch.testing.assert_close(grouped, expected)  # per-group BatchNorm statistics
+    assert not torch.allclose(grouped, descriptors(joint))

@@ -178,6 +178,10 @@ class SoftSampler(DonSampler):
         self.frames_per_scene = np.array([len(s.frames) for s in self.scenes])
         self.negative_pairs = context.config.sampling.num_nonmatch_object
         self.negative_scale = context.config.class_aware.soft_weight
+        self.separate_negatives = context.config.class_aware.separate_negatives
+        if self.separate_negatives and context.world_size > 1:
+            raise ValueError("class_aware.separate_negatives needs a single training process "
+                             "(two forward passes per step do not suit DistributedDataParallel)")
 
     def sample(self, step: int, random: StepRandom) -> Batch:
         chosen = self.draw_pairs(random)
@@ -203,8 +207,10 @@ class SoftSampler(DonSampler):
                        zip(chosen, negatives, strict=True)],
             "negative_weight": weights.tolist(),
         }
+        groups = (2 * p, p) if self.separate_negatives else None
         return Batch(torch.cat([images_a, images_b, images_n]),
-                     torch.cat([masks_a, masks_b, masks_n]), (*don_terms(corr), negative), info)
+                     torch.cat([masks_a, masks_b, masks_n]), (*don_terms(corr), negative), info,
+                     groups)
 
 
 # --------------------------------------------------------------------------- factories

@@ -38,6 +38,8 @@ class ClassAwareConfig:
             frame of the anchor's own sequence (the rest walk the graph).
         soft_weight: Scale of DON+Soft's cross-sequence term ``c L_nonmatch(A, N)`` against
             the DON terms (the paper's loss: 1).
+        separate_negatives: Run DON+Soft's negative images through the network in a pass of
+            their own, so BatchNorm's statistics of the anchor pair are those of plain DON.
         graph: The similarity graph's build and walk parameters (lambda, N_l, N_g, the W+
             kind, the walk's p and length, the negative draw); the seed is the run's.
     """
@@ -49,6 +51,7 @@ class ClassAwareConfig:
     projection_steps: int = 500
     own_positive: float = 0.5
     soft_weight: float = 1.0
+    separate_negatives: bool = False
     graph: GraphConfig = field(default_factory=GraphConfig)
 
     def __post_init__(self) -> None:

@@ -78,7 +78,10 @@ def make_optimizer(network: torch.nn.Module, config: TrainConfig):
 
 def train_step(model, optimizer, batch: Batch, margin: float):
     """One optimizer step; returns ``(loss, parts, descriptors)`` (detached parts)."""
-    descriptors = model(batch.images)
+    if batch.groups is None:
+        descriptors = model(batch.images)
+    else:  # one forward pass per group: BatchNorm statistics per group
+        descriptors = torch.cat([model(x) for x in batch.images.split(list(batch.groups))])
     loss, parts = total_loss(descriptors, batch.terms, margin)
     optimizer.zero_grad(set_to_none=True)
     loss.backward()

@@ -59,12 +59,15 @@ class Batch:
         masks: ``bool (N, H, W)`` object masks (for logging).
         terms: Loss terms over pixels of ``images``.
         info: Free-form description for logs (e.g. which frames).
+        groups: Sizes of consecutive image groups the network sees in separate forward
+            passes (so BatchNorm takes its statistics per group), or ``None`` for one pass.
     """
 
     images: torch.Tensor
     masks: torch.Tensor
     terms: tuple[PairTerm, ...]
     info: dict[str, Any] = field(default_factory=dict)
+    groups: tuple[int, ...] | None = None
 
 
 class Variant(Protocol):
