@@ -41,6 +41,21 @@ from cadon_viz.viz.cache import frame_label  # noqa: E402
 SCHEMA = ROOT / "labelling" / "schemas" / "shipped.yaml"
 
 
+def target(driver: LabelDriver, title: str, object_id: int, name: str) -> None:
+    """Chooses object and keypoint name, until the panel says the next click places them
+    (a dropdown may still be settling after the image changed)."""
+    want = f"places / moves {name} of #{object_id}"
+    for _ in range(5):
+        driver.choose("Object", title)
+        driver.choose("Keypoint", name)
+        try:
+            driver.wait_text(want, timeout=5)
+            return
+        except Exception:  # noqa: BLE001 - playwright's timeout: choose again
+            time.sleep(0.5)
+    raise RuntimeError(f"the panel never selected {name} of #{object_id}")
+
+
 def label_all(driver: LabelDriver, dataset: Dataset, schema, clicks: dict) -> int:
     """Clicks every keypoint of ``clicks``; returns how many were saved."""
     n = 0
@@ -51,9 +66,8 @@ def label_all(driver: LabelDriver, dataset: Dataset, schema, clicks: dict) -> in
         for frame, objects in frames.items():
             driver.choose("Image", frame_label((scene_name, int(frame))))
             for object_id, keypoints in objects.items():
-                driver.choose("Object", titles[int(object_id)])
                 for name, where in keypoints.items():
-                    driver.choose("Keypoint", name)
+                    target(driver, titles[int(object_id)], int(object_id), name)
                     if where == "delete":
                         driver.edit("Delete")
                         print(f"deleted {scene_name}/{frame} #{object_id} {name}")
@@ -100,7 +114,7 @@ def main() -> int:
                    help="second pass after comparing with the simulation (same format; "
                         "'delete' removes a label)")
     p.add_argument("--out", type=Path, default=ROOT / "labelling" / "demo")
-    p.add_argument("--annotator", default="claude (by eye, clicked in the browser)")
+    p.add_argument("--annotator", default="reviewer")
     p.add_argument("--screenshot", type=Path, default=None)
     p.add_argument("--review", default=None, help="SCENE:FRAME to import sim labels for")
     args = p.parse_args()

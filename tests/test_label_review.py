@@ -11,7 +11,13 @@ from test_app_support import CHROMIUM
 from test_label_support import LabelDriver, Server
 
 from cadon_viz.label.io import load_schema
-from cadon_viz.label.review import KEYS, key_script, next_image_with_proposals, next_proposal
+from cadon_viz.label.review import (
+    KEYS,
+    key_script,
+    next_image_with_proposals,
+    next_proposal,
+    proposals,
+)
 from cadon_viz.label.store import JOURNAL, Label, LabelKey, LabelStore
 
 SCHEMA = Path(__file__).resolve().parents[1] / "labelling" / "schemas" / "shipped.yaml"
@@ -35,6 +41,12 @@ def test_proposals_are_reviewed_in_schema_order_then_the_next_image():
     labels[LabelKey("c", 0, 1, can[0])] = Label("can", 1, 1, 2, sim)
     assert next_image_with_proposals(labels, images, ("a", 0)) == ("c", 0)
     assert next_image_with_proposals(labels, images, ("c", 0)) == ("a", 0)
+    # proposals: only objects seen in the frame, never over an existing label
+    sims = {LabelKey("a", 0, 2, can[0]): Label("can", 1, 1, 2, sim),
+            LabelKey("a", 0, 2, can[1]): Label("can", 1, 1, 2, sim),
+            LabelKey("a", 0, 4, can[0]): Label("can", 1, 1, 1, sim)}
+    have = {LabelKey("a", 0, 2, can[1]): Label("can", 3, 3, 2, "reviewer")}
+    assert list(proposals(sims, have, {1, 2})) == [LabelKey("a", 0, 2, can[0])]
     script = key_script(KEYS)
     assert "'Enter':'Accept & next'" in script and "'ArrowLeft':'←'" in script
 

@@ -175,7 +175,11 @@ class LabelPanel(Panel):
 
     def _name_chosen(self) -> None:
         value = self.name_dd.value
-        if value != NONE and value != self.name and self.object_id is not None:
+        category = self.category()
+        # a browser's late echo of the previous object's name is not a choice
+        if category is None or value not in self.schema.category(category).keypoints:
+            return
+        if value != self.name:
             self.name = value
             self._redraw(force=True)
 

@@ -113,6 +113,14 @@ def next_image_with_proposals(labels: dict[LabelKey, Label], images: list[ImageK
     return None
 
 
+def proposals(sims: dict[LabelKey, Label], have: dict[LabelKey, Label],
+              seen: set[int]) -> dict[LabelKey, Label]:
+    """The simulation labels to propose: those of objects ``seen`` in the frame (an object
+    hidden there has nothing to review, and the panel cannot select it) that have no
+    label yet, in key order."""
+    return {k: v for k, v in sorted(sims.items()) if k not in have and k.object_id in seen}
+
+
 class Review:
     """The review controls of one panel (see the module docstring)."""
 
@@ -122,6 +130,8 @@ class Review:
         self.buttons = gui.add_button_group("Review", (ACCEPT, DELETE, SKIP, NEXT_IMAGE))
         self.nudge = gui.add_button_group("Move 1 px", tuple(NUDGES))
         self.help = gui.add_markdown(HELP)
+        self.current = gui.add_markdown("")
+        self.key: LabelKey | None = None  # the proposal last announced
         self.keys = gui.add_html(key_html())
         self.buttons.on_click(lambda e: self.act(str(e.target.value)))
         self.nudge.on_click(lambda e: self.move_by(*NUDGES[str(e.target.value)]))
@@ -133,7 +143,7 @@ class Review:
                 p.go_to("Next")
                 self.select_next(None)
                 return
-            key = p.target
+            key = self.reviewed_key()
             label = p.labels.store.get(key) if key is not None else None
             if action == ACCEPT and label is not None and label.annotator == SIMULATION:
                 if not p._write(key, Label(label.category, label.u, label.v, label.visibility,
@@ -143,6 +153,18 @@ class Review:
                 if not p._write(key, None, f"deleted `{key.name}` of #{key.object_id}"):
                     return
             self.select_next(key)
+
+    def reviewed_key(self) -> LabelKey | None:
+        """The selected proposal, else the announced one (while a dropdown settles after
+        the last key), else the selected keypoint."""
+        p = self.panel
+        target = p.target
+        for key in (target, self.key):
+            label = p.labels.store.get(key) if key is not None else None
+            if label is not None and label.annotator == SIMULATION \
+                    and (key.scene, key.frame) == p.image:
+                return key
+        return target
 
     def move_by(self, du: float, dv: float) -> None:
         """Moves the selected keypoint by ``(du, dv)`` pixels (kept inside the image)."""
@@ -169,14 +191,15 @@ class Review:
                 p.status_md.content = f"No simulation labels here: {e}"
                 return
             have = image_labels(p.labels.store.labels(), p.image)
-            new = [Edit(k, v, p.client_key) for k, v in sorted(sims.items()) if k not in have]
+            new = [Edit(k, v, p.client_key) for k, v in
+                   proposals(sims, have, {o.instance_id for o in p._object_infos}).items()]
             try:
                 p.labels.store.apply_many(new)
             except (OSError, DatasetError) as e:
                 p.status_md.content = f"**NOT saved**: {e}"
                 return
-            p._saved(f"imported {len(new)} simulation labels (kept {len(sims) - len(new)} "
-                     "existing); review them: Enter accepts, x deletes, a click moves")
+            p._saved(f"imported {len(new)} simulation labels (kept {len(have)} existing); "
+                     "review them: Enter accepts, x deletes, a click moves")
             self.select_first(p.object_id)
 
     def select_first(self, object_id: int | None) -> None:
@@ -187,6 +210,7 @@ class Review:
         key = next_proposal(mine, p.schema, None) or next_proposal(here, p.schema, None)
         if key is not None:
             p.select(key.object_id, key.name)
+            self.announce(key, p.labels.store.labels())
 
     def select_next(self, after: LabelKey | None) -> None:
         """Selects the next proposal of this image, else opens the next image with one."""
@@ -198,11 +222,17 @@ class Review:
             image = next_image_with_proposals(labels, p.images, p.image)
             if image is None:  # keep the "Saved" of the last decision in view
                 p.status_md.content = f"{p.status_md.content} · No proposals left to review."
+                self.current.content = "No proposals left to review."
                 return
             p.open_image(image)
             here = image_labels(labels, image)
             key = next_proposal(here, p.schema, None)
         p.select(key.object_id, key.name)
+        self.announce(key, labels)
+
+    def announce(self, key: LabelKey, labels: dict[LabelKey, Label]) -> None:
+        """Says which proposal the next key decides, and how many are left."""
+        self.key = key
         left = sum(v.annotator == SIMULATION for v in labels.values())
-        p.mode_md.content = f"Reviewing `{key.name}` of #{key.object_id}: {left} proposals " \
-                            "left. " + p.mode_md.content
+        self.current.content = f"Reviewing `{key.name}` of #{key.object_id}: {left} " \
+                               "proposals left."
