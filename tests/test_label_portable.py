@@ -78,6 +78,7 @@ def test_a_missing_dataset_names_the_command_that_recreates_it(project, capsys):
     assert out.startswith("ERROR ") and "dataset folder does not exist" in out
     assert "cadon-viz generate --out" in out and "--preset tiny --seed 0 --width 64 " \
                                                   "--height 48" in out
+    assert "/../" not in out  # the path as a user would type it
     assert "Traceback" not in out and not (folder / "keypoints.json").exists()
 
 

@@ -18,6 +18,7 @@ still read.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -53,7 +54,7 @@ class Session:
 
 def _resolve(folder: Path, recorded: str) -> Path:
     path = Path(recorded)
-    return path if path.is_absolute() else folder / path
+    return path if path.is_absolute() else Path(os.path.normpath(folder / path))
 
 
 def _parse(folder: Path, raw: Any, path: Path) -> dict[str, Any]:
