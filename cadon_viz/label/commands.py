@@ -141,11 +141,11 @@ def import_(
 
     try:
         _writable_folder(labels)
-        recorded = (labels / SESSION).is_file()
-        session = read_session(labels, dataset, schema) if recorded or (dataset and schema) \
-            else None
-        sch = load_schema(session.schema) if session else (load_schema(schema) if schema
-                                                           else None)
+        session = None
+        if (labels / SESSION).is_file() or (dataset is not None and schema is not None):
+            session = read_session(labels, dataset, schema)
+        schema_path = session.schema if session is not None else schema
+        sch = load_schema(schema_path) if schema_path is not None else None
         if source.suffix == ".json":
             edits, root = edits_from_keypoints(source)
         else:
