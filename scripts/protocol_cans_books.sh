@@ -1,34 +1,49 @@
 #!/usr/bin/env bash
 # The paper's protocol on the cans-books preset, scaled to 2 CPU cores: every command that made
-# docs/results/report.md, in order. About an hour on 2 cores; on a GPU raise --iterations
-# to the paper's 3,500, drop --width/--height, and use --network.backbone resnet34.
+# docs/results/report.md, in order, and the time the whole run took. About 1.5 hours on 2
+# idle cores (eight 1,000-step trainings, two at a time); on a GPU use scripts/gpu_protocol.sh.
+#
+#   scripts/protocol_cans_books.sh               # SEED=0 ITERATIONS=1000
 set -euo pipefail
 cd "$(dirname "$0")/.."
 V=${VENV:-.venv}/bin
 DATA=${DATA:-/tmp/cb}
 RUNS=${RUNS:-runs/cb}
 RESULTS=${RESULTS:-results/cb}
-export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
+SEED=${SEED:-0}
+ITERATIONS=${ITERATIONS:-1000}
+start=$(date +%s)
 
 $V/cadon-viz generate --out "$DATA" --preset cans-books --seed 0 --width 160 --height 120
+# the graph the class-aware variants build (default shape-colour featuriser), with its
+# diagnostics against the ground truth (last line JSON)
+$V/cadon-viz graph "$DATA" --out "$RESULTS/graph/graph.npz" --quiet
 
 common="--lr 1e-3 --network.backbone resnet18 --network.no-imagenet --no-progress \
-  --checkpoint-every 100 --iterations 600"
-graph="--class-aware.featuriser contrastive"
-$V/cadon-viz train "$DATA" --variant don --out "$RUNS/don" $common
-$V/cadon-viz train "$DATA" --variant don-soft --out "$RUNS/don-soft" $common $graph
-$V/cadon-viz train "$DATA" --variant don-hard --out "$RUNS/don-hard" $common $graph \
-  --class-aware.classes 5
-$V/cadon-viz train "$DATA" --variant don-gt --out "$RUNS/don-gt" $common
-$V/cadon-viz train "$DATA" --variant don-soft-gt --out "$RUNS/don-soft-gt" $common
+  --checkpoint-every 250 --iterations $ITERATIONS --seed $SEED"
+export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}  # two trainings side by side, one core each
+train() { $V/cadon-viz train "$DATA" --variant "$1" --out "$RUNS/$2" $common "${@:3}"; }
+# the five methods ...
+(train don don; train don-soft-gt don-soft-gt; train don-gt don-gt) &
+(train don-soft don-soft; train don-hard don-hard) &
+wait
+# ... and the single-object ablation of the cross-sequence term (DON+Soft+GT: the same
+# negatives as the paper's sanity check): its weight, no term at all, and the negatives in a
+# forward pass of their own (BatchNorm statistics of the anchor pair as in DON)
+(train don-soft-gt don-soft-gt-w025 --class-aware.soft-weight 0.25;
+ train don-soft-gt don-soft-gt-w0 --class-aware.soft-weight 0) &
+(train don-soft-gt don-soft-gt-sep --class-aware.separate-negatives) &
+wait
 
 $V/cadon-viz benchmark "$DATA" --out "$RESULTS/keypoints.json" --frames-per-scene 4
-models=("$RUNS/don" "$RUNS/don-hard" "$RUNS/don-soft" "$RUNS/don-gt" "$RUNS/don-soft-gt")
+models=("$RUNS/don" "$RUNS/don-hard" "$RUNS/don-soft" "$RUNS/don-gt" "$RUNS/don-soft-gt"
+  "$RUNS/don-soft-gt-w025" "$RUNS/don-soft-gt-w0" "$RUNS/don-soft-gt-sep")
 $V/cadon-viz eval correspondence --benchmark "$RESULTS/keypoints.json" --models "${models[@]}" \
-  --daisy --out "$RESULTS/correspondence"
-$V/cadon-viz eval classify "$DATA" --featurisers raw resnet50-random contrastive \
-  masked-descriptor --weights "$RUNS/don" --out "$RESULTS/classify"
+  --daisy --reference don --out "$RESULTS/correspondence"
+$V/cadon-viz eval classify "$DATA" --weights "$RUNS/don" --out "$RESULTS/classify"
 $V/cadon-viz eval tsne "$DATA" --models "$RUNS/don" "$RUNS/don-gt" "$RUNS/don-hard" \
   "$RUNS/don-soft" --out "$RESULTS/tsne"
+cp docs/results/cans-books/notes.md "$RESULTS/notes.md"
 $V/cadon-viz report --results "$RESULTS" --out docs/results/report.md \
   --title "cans-books at CPU scale"
+echo "protocol took $(( $(date +%s) - start )) s"
