@@ -232,6 +232,7 @@ def serve(
         kinds: Which scenes to offer: all (multi-object first), multi_object, single_object.
     """
     from cadon_viz.data import Dataset, DatasetError
+    from cadon_viz.errors import OptionError
     from cadon_viz.label.context import LabelContext
     from cadon_viz.label.io import load_schema
     from cadon_viz.label.listen import check_listen
@@ -250,7 +251,7 @@ def serve(
         if not labels.images():
             raise DatasetError(ds.root, f"no {kinds} scenes to label")
         write_session(out, ds, schema)
-    except DatasetError as e:
+    except (DatasetError, OptionError) as e:
         print(f"ERROR {e}")
         return 1
     ctx = AppContext.create(ds, [])

@@ -9,22 +9,23 @@ from __future__ import annotations
 import errno
 import socket
 
-from cadon_viz.data.errors import DatasetError
+from cadon_viz.errors import OptionError
 
 
 def check_listen(host: str, port: int) -> None:
-    """Raises :class:`DatasetError` naming the option when ``host:port`` cannot be bound.
+    """Raises :class:`~cadon_viz.errors.OptionError` naming the option when ``host:port``
+    cannot be bound.
 
     Args:
         host: Interface address or name.
         port: TCP port, 1 to 65535.
     """
     if not 1 <= port <= 65535:
-        raise DatasetError("--port", f"{port} is not a TCP port (1 to 65535)")
+        raise OptionError("--port", f"{port} is not a TCP port (1 to 65535)")
     try:
         infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
     except socket.gaierror as e:
-        raise DatasetError("--host", f"{host!r} is not an address of this machine "
+        raise OptionError("--host", f"{host!r} is not an address of this machine "
                                      f"({e.strerror})") from None
     family, kind, proto, _, address = infos[0]
     with socket.socket(family, kind, proto) as s:
@@ -33,10 +34,10 @@ def check_listen(host: str, port: int) -> None:
             s.bind(address)
         except OSError as e:
             if e.errno == errno.EADDRINUSE:
-                raise DatasetError("--port", f"{port} is already in use on {host} (stop the "
+                raise OptionError("--port", f"{port} is already in use on {host} (stop the "
                                              "other server, or pass another --port)") from None
             if e.errno == errno.EADDRNOTAVAIL:
-                raise DatasetError("--host", f"{host} is not an address of this "
+                raise OptionError("--host", f"{host} is not an address of this "
                                              "machine") from None
-            raise DatasetError("--port", f"cannot listen on {host}:{port}: "
+            raise OptionError("--port", f"cannot listen on {host}:{port}: "
                                          f"{e.strerror or e}") from None
