@@ -235,11 +235,11 @@ def serve(
     from cadon_viz.errors import OptionError
     from cadon_viz.label.context import LabelContext
     from cadon_viz.label.io import load_schema
-    from cadon_viz.viz.listen import check_listen
     from cadon_viz.label.panel import LabelPanel
     from cadon_viz.label.session import write_session
     from cadon_viz.label.store import LabelStore
     from cadon_viz.viz.app import App, AppContext
+    from cadon_viz.viz.listen import check_listen
 
     try:
         check_listen(host, port)
