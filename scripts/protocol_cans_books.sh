@@ -40,10 +40,18 @@ models=("$RUNS/don" "$RUNS/don-hard" "$RUNS/don-soft" "$RUNS/don-gt" "$RUNS/don-
   "$RUNS/don-soft-gt-w025" "$RUNS/don-soft-gt-w0" "$RUNS/don-soft-gt-sep")
 $V/cadon-viz eval correspondence --benchmark "$RESULTS/keypoints.json" --models "${models[@]}" \
   --daisy --reference don --out "$RESULTS/correspondence"
+# the labelled benchmark (labelling/cb320, made with cadon-label; its dataset recreated here)
+$V/cadon-viz generate --out data/cb320 --preset cans-books --seed 0 --width 320 --height 240
+$V/cadon-viz eval correspondence --benchmark labelling/cb320/keypoints.json \
+  --models "$RUNS/don" "$RUNS/don-soft" "$RUNS/don-soft-gt" --daisy --reference don \
+  --max-pairs 1000 --out "$RESULTS/labelled_cb320"
 $V/cadon-viz eval classify "$DATA" --weights "$RUNS/don" --out "$RESULTS/classify"
 $V/cadon-viz eval tsne "$DATA" --models "$RUNS/don" "$RUNS/don-gt" "$RUNS/don-hard" \
   "$RUNS/don-soft" --out "$RESULTS/tsne"
 cp docs/results/cans-books/notes.md "$RESULTS/notes.md"
 $V/cadon-viz report --results "$RESULTS" --out docs/results/report.md \
   --title "cans-books at CPU scale"
+cp "$RESULTS/correspondence/metrics.json" docs/results/cans-books/metrics.json
+cp "$RESULTS/labelled_cb320/metrics.json" docs/results/cans-books/metrics_labelled_cb320.json
+cp "$RESULTS/classify/metrics.json" docs/results/cans-books/classify_metrics.json
 echo "protocol took $(( $(date +%s) - start )) s"
