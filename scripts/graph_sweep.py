@@ -12,7 +12,6 @@ report only.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 from pathlib import Path
 
@@ -36,8 +35,8 @@ def main() -> None:
     scenes = Dataset.open(args.dataset).training_sequences()
     rows = []
     print("| featuriser | W+ | scale | negatives | edges | edge precision | positives same cat. "
-          "| negatives other cat. | classes found | purity |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "| negatives other cat. | negatives per anchor | classes found | purity |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for name in args.featurisers:
         feats = featurise_sequences(
             scenes, make_featuriser(name, FeaturiserConfig(seed=args.seed)), max_frames=50)
@@ -48,10 +47,7 @@ def main() -> None:
                     feats.features, feats.sequence, feats.names, feats.labels, feats.objects,
                     config, name))
                 for negatives, power in DRAWS:
-                    walker = graph.walker(negatives=negatives)
-                    if negatives == "confidence":
-                        walker = dataclasses.replace(walker, negative=_power(graph, power),
-                                                     negative_power=power)
+                    walker = graph.walker(negatives=negatives, negative_power=power)
                     d = graph_diagnostics(graph, walker)
                     rule = f"c^{power:g}" if negatives == "confidence" else "1 - P"
                     row = {"featuriser": name, "w_plus": w_plus, "scale": scale,
@@ -60,15 +56,10 @@ def main() -> None:
                     print(f"| {name} | {w_plus} | {scale} | {rule} | {d['edges']} | "
                           f"{_fmt(d.get('edge_precision'))} | "
                           f"{_fmt(d['positive_same_sequence'] + d['positive_same_category'])} | "
-                          f"{_fmt(d['negative_other_category'])} | {d.get('classes_found')} | "
+                          f"{_fmt(d['negative_other_category'])} | "
+                          f"{d['negative_perplexity']:.1f} | {d.get('classes_found')} | "
                           f"{_fmt(d.get('class_purity'))} |", flush=True)
     print(json.dumps(rows))
-
-
-def _power(graph, power: float):
-    from cadon_viz.graph.walks import dissimilar_matrix
-
-    return dissimilar_matrix(graph.confidence, power)
 
 
 def _fmt(value) -> str:

@@ -17,7 +17,7 @@ start=$(date +%s)
 $V/cadon-viz generate --out "$DATA" --preset cans-books --seed 0 --width 160 --height 120
 # the graph the class-aware variants build (default shape-colour featuriser), with its
 # diagnostics against the ground truth (last line JSON)
-$V/cadon-viz graph "$DATA" --out "$RESULTS/graph/graph.npz" --quiet
+$V/cadon-viz graph "$DATA" --out "$RESULTS/graph/graph.npz" --max-frames 50 --seed "$SEED" --quiet
 
 common="--lr 1e-3 --network.backbone resnet18 --network.no-imagenet --no-progress \
   --checkpoint-every 250 --iterations $ITERATIONS --seed $SEED"

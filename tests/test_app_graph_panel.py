@@ -36,5 +36,6 @@ def test_diagnostics_table_lists_the_stored_figures():
     assert diagnostics_markdown(graph) == ""  # none stored
     figures = graph_diagnostics(graph)
     text = diagnostics_markdown(dataclasses.replace(graph, diagnostics=figures))
-    assert "W's weight on same-category edges" in text and "negatives: other category" in text
-    assert f"{figures['edge_precision']:.3g}" in text
+    assert "W's weight on same-category edges" in text
+    assert "DON+Soft negatives of another category" in text
+    assert f"{figures['edge_precision']:.3f}" in text

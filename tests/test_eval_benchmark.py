@@ -80,7 +80,7 @@ def test_protocol_to_report_quotes_each_command(tiny_sim, tmp_path):
     metrics = json.loads((results / "tiny" / "metrics.json").read_text())
     lo, hi = metrics["multi_object"]["DAISY"]["ci95"]["under_0.05"]
     assert lo <= metrics["multi_object"]["DAISY"]["under_0.05"] <= hi
-    assert "95% bootstrap intervals over the keypoint pairs" in text
+    assert "95% bootstrap intervals resampling the query keypoints" in text
     assert "paired" in metrics  # empty here: DAISY alone has no reference to pair with
     with pytest.raises(SystemExit) as e:
         main(["report", "--results", str(tmp_path / "none"), "--out", str(report)])

@@ -63,3 +63,18 @@ def test_same_instance_tells_own_instance_from_another_of_its_category():
         objects = {pair.query_image, pair.target_image}
         assert same == (objects == {0, 1})
     assert mask.any() and not mask.all()
+
+
+def test_cluster_bootstrap_resamples_whole_query_keypoints():
+    rng = np.random.default_rng(4)
+    base = rng.uniform(0, 0.2, 60)
+    copies = np.repeat(base, 10)  # every query keypoint matched into 10 targets alike
+    clusters = np.repeat(np.arange(60), 10)
+    naive = bootstrap_intervals(copies)["under_0.05"]
+    cluster = bootstrap_intervals(copies, clusters=clusters)["under_0.05"]
+    single = bootstrap_intervals(base)["under_0.05"]
+    assert (cluster[1] - cluster[0]) > 2 * (naive[1] - naive[0])  # pairs are not independent
+    assert cluster == pytest.approx(single, abs=0.03)  # as wide as the 60 queries allow
+    d = paired_differences(copies, copies * 0.5, clusters=clusters)["median"]
+    assert d["difference"] == pytest.approx(-0.5 * np.median(copies))
+    assert d["low"] <= d["difference"] <= d["high"]

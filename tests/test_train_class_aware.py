@@ -204,3 +204,37 @@ def test_separate_negatives_run_the_negatives_through_their_own_forward_pass(sph
     expected = torch.cat([bn.train()(batch.images[: 2 * p]), bn.train()(batch.images[2 * p:])])
     torch.testing.assert_close(grouped, expected)  # per-group BatchNorm statistics
     assert not torch.allclose(grouped, descriptors(joint))
+
+
+def test_a_given_graph_is_walked_with_the_runs_settings(spheres, tmp_path):
+    from cadon_viz.graph.config import GraphConfig
+    from cadon_viz.train.graph_setup import training_graph
+
+    scenes = list(spheres.training_sequences())
+    built = training_graph(scenes, SMALL.class_aware, None, 0, save_to=tmp_path / "g.npz")
+    walk = GraphConfig(negatives="complement", walk_p=0.3, negative_power=2.0)
+    config = dataclasses.replace(SMALL.class_aware, graph=walk)
+    loaded = training_graph(scenes, config, tmp_path / "g.npz", 0).graph
+    assert (loaded.config.negatives, loaded.config.walk_p) == ("complement", 0.3)
+    np.testing.assert_array_equal(loaded.W, built.graph.W)  # the file's graph itself
+    # a resumed run reuses its graph when only walk settings changed, with the new walk ...
+    again = training_graph(scenes, config, None, 0, save_to=tmp_path / "g.npz")
+    assert again.graph.config.negatives == "complement" and again.features is not None
+    # ... and rebuilds it when a build setting changed
+    other = dataclasses.replace(SMALL.class_aware, graph=GraphConfig(lam=0.01))
+    rebuilt = training_graph(scenes, other, None, 0, save_to=tmp_path / "g.npz")
+    assert rebuilt.graph.config.lam == 0.01
+    assert SimilarityGraph.load(tmp_path / "g.npz").config.lam == 0.01
+
+
+def test_a_graph_with_test_sequences_is_refused_for_training(spheres, tmp_path, capsys):
+    graph = tmp_path / "g.npz"
+    with pytest.raises(SystemExit) as e:
+        main(["graph", str(spheres.root), "--out", str(graph), "--featuriser", "raw",
+              "--quiet"])
+    assert e.value.code == 0
+    from cadon_viz.train.graph_setup import training_graph
+
+    scenes = list(spheres.training_sequences())[:-1]  # one node is no training sequence now
+    with pytest.raises(ValueError, match="not training sequences"):
+        training_graph(scenes, SMALL.class_aware, graph, 0)

@@ -33,7 +33,8 @@ def correspondence(
 ) -> int:
     """Best-match keypoint errors of each model (and DAISY): CDF figure and metrics JSON.
 
-    Every figure comes with a 95% bootstrap interval over the keypoint pairs (``ci95``), and
+    Every figure comes with a 95% bootstrap interval that resamples query keypoints (each with
+    all its pairs; ``ci95``), and
     every method with its paired difference to ``--reference`` on the same pairs
     (``metrics.json["paired"]``); single-object pairs are also scored apart by whether the
     target shows the query's own instance or another instance of its category.
@@ -57,7 +58,12 @@ def correspondence(
     from cadon_viz.eval.consistency import check_against_dataset
     from cadon_viz.eval.correspondence import evaluate, plot_cdfs
     from cadon_viz.eval.daisy import Daisy
-    from cadon_viz.eval.intervals import kind_metrics, paired_table, split_metrics
+    from cadon_viz.eval.intervals import (
+        kind_metrics,
+        paired_table,
+        query_clusters,
+        split_metrics,
+    )
     from cadon_viz.eval.keypoints import load_keypoints
     from cadon_viz.eval.pairs import evaluation_pairs, same_instance
     from cadon_viz.model.infer import DescriptorModel
@@ -83,13 +89,16 @@ def correspondence(
         if any(r.errors.size for r in res.values()):
             results[kind] = res
             errors = {name: r.errors for name, r in res.items()}
-            metrics[kind] = kind_metrics(errors, {n: r.metrics() for n, r in res.items()}, seed)
-            paired[kind] = paired_table(errors, reference, seed=seed)
+            pairs = evaluation_pairs(content, kind, max_pairs, seed)  # the pairs just scored
+            clusters = query_clusters(pairs)  # resample whole query keypoints
+            metrics[kind] = kind_metrics(errors, {n: r.metrics() for n, r in res.items()}, seed,
+                                         clusters)
+            paired[kind] = paired_table(errors, reference, seed=seed, clusters=clusters)
             if kind == "single_object":  # same-instance and cross-instance pairs apart
-                same = same_instance(content, evaluation_pairs(content, kind, max_pairs, seed))
+                same = same_instance(content, pairs)
                 for tag, mask in (("same_instance", same), ("cross_instance", ~same)):
                     if mask.any():
-                        metrics[f"{kind}_{tag}"] = split_metrics(errors, mask, seed)
+                        metrics[f"{kind}_{tag}"] = split_metrics(errors, mask, seed, clusters)
     if not results:
         print(f"ERROR {benchmark}: no evaluation pairs (needs single-object query images)")
         return 1

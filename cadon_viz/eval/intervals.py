@@ -1,8 +1,10 @@
 """Noise of the correspondence figures: bootstrap intervals over keypoint pairs, paired
 differences between methods on the same pairs, and the spread over training seeds.
 
-* :func:`bootstrap_intervals`: the percentile bootstrap (resampling the evaluation pairs with
-  replacement) of the fraction under 0.05, the median error and the AUC.
+* :func:`bootstrap_intervals`: the percentile bootstrap of the fraction under 0.05, the median
+  error and the AUC. Pairs that share a query keypoint are not independent (one query is
+  matched into many targets), so the evaluation resamples whole query keypoints (a cluster
+  bootstrap, ``clusters=query_clusters(pairs)``).
 * :func:`paired_differences`: ``B - A`` on the same pairs, resampled together, so the
   interval holds only the noise of the pair sample, not the difference between two samples.
 * :func:`seed_spread`: mean, standard deviation, minimum and maximum over runs.
@@ -16,21 +18,25 @@ from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
-from cadon_viz.eval.metrics import AUC_MAX
+from cadon_viz.eval.metrics import AUC_MAX, summarise
 
-Statistic = Callable[[np.ndarray], np.ndarray]
+Statistic = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
 def _under(t: float) -> Statistic:
-    return lambda e: (e <= t).mean(-1)
+    return lambda e, w: (w * (e <= t)).sum(-1) / w.sum(-1)
 
 
-def _median(e: np.ndarray) -> np.ndarray:
-    return np.median(e, axis=-1)
+def _median(e: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Weighted (lower) median of ``e`` under each row of weights ``w``."""
+    order = np.argsort(e, kind="stable")
+    cum = np.cumsum(w[..., order], axis=-1)
+    first = (cum >= cum[..., -1:] / 2).argmax(-1)
+    return e[order][first]
 
 
-def _auc(e: np.ndarray) -> np.ndarray:
-    return np.clip(1.0 - e / AUC_MAX, 0.0, 1.0).mean(-1)
+def _auc(e: np.ndarray, w: np.ndarray) -> np.ndarray:
+    return (w * np.clip(1.0 - e / AUC_MAX, 0.0, 1.0)).sum(-1) / w.sum(-1)
 
 
 STATISTICS: dict[str, Statistic] = {
@@ -38,31 +44,54 @@ STATISTICS: dict[str, Statistic] = {
     "median": _median,
     f"auc_{AUC_MAX:.2f}": _auc,
 }
-"""Name (as in :func:`cadon_viz.eval.metrics.summarise`) -> statistic over the last axis."""
+"""Name (as in :func:`cadon_viz.eval.metrics.summarise`) -> weighted statistic
+``(errors (P,), weights (..., P)) -> (...)``."""
 
 
-def _resample(n: int, n_boot: int, seed: int) -> np.ndarray:
-    return np.random.default_rng(seed).integers(0, n, size=(n_boot, n))
+def _weights(n: int, clusters: np.ndarray | None, n_boot: int, seed: int) -> np.ndarray:
+    """``(n_boot, n)`` resampling weights: how often each pair's cluster was drawn.
+
+    Clusters (e.g. the query keypoint of each pair) are resampled with replacement, every
+    pair going with its cluster; without clusters every pair is its own cluster.
+    """
+    ids = np.arange(n) if clusters is None else np.unique(clusters, return_inverse=True)[1]
+    k = int(ids.max()) + 1
+    rng = np.random.default_rng(seed)
+    counts = np.stack([np.bincount(rng.integers(0, k, k), minlength=k) for _ in range(n_boot)])
+    return counts[:, ids].astype(np.float64)
+
+
+def _nan_row() -> dict[str, list[float]]:
+    return {name: [float("nan"), float("nan")] for name in STATISTICS}
 
 
 def bootstrap_intervals(errors: np.ndarray, n_boot: int = 2000, level: float = 0.95,
-                        seed: int = 0) -> dict[str, list[float]]:
-    """``{statistic: [low, high]}`` percentile intervals; NaN bounds for no errors."""
+                        seed: int = 0, clusters: np.ndarray | None = None
+                        ) -> dict[str, list[float]]:
+    """``{statistic: [low, high]}`` percentile intervals; NaN bounds for no errors.
+
+    Args:
+        errors: ``(P,)`` errors, one per pair.
+        n_boot: Bootstrap resamples.
+        level: Coverage of the interval.
+        seed: Seed of the resampling.
+        clusters: Optional ``(P,)`` cluster of each pair (pairs sharing a query keypoint are
+            not independent): whole clusters are resampled.
+    """
     e = np.asarray(errors, dtype=np.float64)
     if e.size == 0:
-        return {name: [float("nan"), float("nan")] for name in STATISTICS}
-    idx = _resample(e.size, n_boot, seed)
+        return _nan_row()
+    w = _weights(e.size, clusters, n_boot, seed)
     tail = 100 * (1 - level) / 2
-    out = {}
-    for name, stat in STATISTICS.items():
-        values = stat(e[idx])
-        out[name] = [float(np.percentile(values, tail)), float(np.percentile(values, 100 - tail))]
-    return out
+    return {name: [float(np.percentile(v, tail)), float(np.percentile(v, 100 - tail))]
+            for name, v in ((name, stat(e, w)) for name, stat in STATISTICS.items())}
 
 
 def paired_differences(errors_a: np.ndarray, errors_b: np.ndarray, n_boot: int = 2000,
-                       level: float = 0.95, seed: int = 0) -> dict[str, dict[str, float]]:
-    """``{statistic: {"difference", "low", "high"}}`` of ``B - A`` on the same pairs.
+                       level: float = 0.95, seed: int = 0, clusters: np.ndarray | None = None
+                       ) -> dict[str, dict[str, float]]:
+    """``{statistic: {"difference", "low", "high"}}`` of ``B - A`` on the same pairs
+    (and the same resamples; ``clusters`` as in :func:`bootstrap_intervals`).
 
     Raises:
         ValueError: if the two methods were not scored on the same number of pairs.
@@ -71,15 +100,16 @@ def paired_differences(errors_a: np.ndarray, errors_b: np.ndarray, n_boot: int =
     b = np.asarray(errors_b, dtype=np.float64)
     if a.shape != b.shape:
         raise ValueError(f"paired errors need the same pairs, got {a.shape} and {b.shape}")
-    out = {}
     if a.size == 0:
         return {name: {"difference": float("nan"), "low": float("nan"), "high": float("nan")}
                 for name in STATISTICS}
-    idx = _resample(a.size, n_boot, seed)
+    w = _weights(a.size, clusters, n_boot, seed)
+    point_a, point_b = summarise(a), summarise(b)  # the figures the metrics report
     tail = 100 * (1 - level) / 2
+    out = {}
     for name, stat in STATISTICS.items():
-        diffs = stat(b[idx]) - stat(a[idx])
-        out[name] = {"difference": float(stat(b) - stat(a)),
+        diffs = stat(b, w) - stat(a, w)
+        out[name] = {"difference": float(point_b[name] - point_a[name]),
                      "low": float(np.percentile(diffs, tail)),
                      "high": float(np.percentile(diffs, 100 - tail))}
     return out
@@ -93,28 +123,38 @@ def seed_spread(values: Sequence[float]) -> dict[str, float]:
 
 
 def paired_table(errors: Mapping[str, np.ndarray], reference: str, n_boot: int = 2000,
-                 seed: int = 0) -> dict[str, dict[str, dict[str, float]]]:
+                 seed: int = 0, clusters: np.ndarray | None = None
+                 ) -> dict[str, dict[str, dict[str, float]]]:
     """``{"M - reference": paired_differences(reference, M)}`` for every other method."""
     if reference not in errors:
         return {}
-    return {f"{name} - {reference}": paired_differences(errors[reference], e, n_boot, seed=seed)
+    return {f"{name} - {reference}": paired_differences(errors[reference], e, n_boot, seed=seed,
+                                                        clusters=clusters)
             for name, e in errors.items() if name != reference}
 
 
 def kind_metrics(errors: Mapping[str, np.ndarray], metrics: Mapping[str, dict],
-                 seed: int = 0) -> dict[str, dict]:
+                 seed: int = 0, clusters: np.ndarray | None = None) -> dict[str, dict]:
     """Each method's metrics with ``ci95`` bootstrap intervals added (a new dict)."""
-    return {name: {**metrics[name], "ci95": bootstrap_intervals(errors[name], seed=seed)}
+    return {name: {**metrics[name], "ci95": bootstrap_intervals(errors[name], seed=seed,
+                                                                clusters=clusters)}
             for name in metrics}
 
 
-def split_metrics(errors: Mapping[str, np.ndarray], mask: np.ndarray, seed: int = 0
-                  ) -> dict[str, dict]:
+def split_metrics(errors: Mapping[str, np.ndarray], mask: np.ndarray, seed: int = 0,
+                  clusters: np.ndarray | None = None) -> dict[str, dict]:
     """Summary figures and intervals of every method on the pairs where ``mask`` holds."""
-    from cadon_viz.eval.metrics import summarise
-
+    part_clusters = None if clusters is None else np.asarray(clusters)[mask]
     out = {}
     for name, e in errors.items():
         part = np.asarray(e)[mask]
-        out[name] = {**summarise(part), "ci95": bootstrap_intervals(part, seed=seed)}
+        out[name] = {**summarise(part),
+                     "ci95": bootstrap_intervals(part, seed=seed, clusters=part_clusters)}
     return out
+
+
+def query_clusters(pairs) -> np.ndarray:
+    """``(P,)`` integer id of each pair's query keypoint (its image and position)."""
+    table: dict[tuple, int] = {}
+    return np.array([table.setdefault((p.query_image, *p.query_uv), len(table)) for p in pairs],
+                    dtype=np.int64)

@@ -40,7 +40,8 @@ def _correspondence(folder: Path, out_dir: Path, tag: str) -> list[str]:
     if (folder / "cdf.png").is_file():
         lines += [_figure(folder / "cdf.png", out_dir, f"{tag}_cdf.png"), ""]
     if any("ci95" in m for per in metrics.values() for m in per.values()):
-        lines += ["Brackets: 95% bootstrap intervals over the keypoint pairs.", ""]
+        lines += ["Brackets: 95% bootstrap intervals resampling the query keypoints (each with "
+                  "all its pairs).", ""]
     for kind, per_method in metrics.items():
         lines += [f"**{kind.replace('_', '-')} targets**", "",
                   "| method | pairs | <0.01 | <0.02 | <0.05 | <0.10 | median | AUC@0.10 | "
@@ -67,31 +68,14 @@ def _correspondence(folder: Path, out_dir: Path, tag: str) -> list[str]:
     return lines
 
 
-_GRAPH_FIGURES = (
-    ("edges", "pairs with W > 0"), ("edge_precision", "share of W's weight on same-category edges"),
-    ("positive_same_sequence", "walk positives in the anchor's own sequence"),
-    ("positive_same_category", "walk positives in another sequence of its category"),
-    ("positive_other_category", "walk positives in another category"),
-    ("negative_same_category", "DON+Soft negatives of the anchor's category"),
-    ("negative_other_category", "DON+Soft negatives of another category"),
-    ("classes_found", "classes found without K (Louvain)"),
-    ("class_purity", "purity of those classes"),
-)
-
-
 def _graph(path: Path) -> list[str]:
+    from cadon_viz.graph.diagnostics import markdown_rows
     from cadon_viz.graph.store import load_graph
 
     graph = load_graph(path)
-    figures = graph.diagnostics or {}
     lines = [f"`{path.name}`: {len(graph.names)} training sequences, featuriser "
              f"`{graph.featuriser or 'unknown'}`, config `{graph.config_json()}`.", "",
-             "| figure | value |", "|---|---|"]
-    for key, label in _GRAPH_FIGURES:
-        if figures.get(key) is not None:
-            value = figures[key]
-            lines.append(f"| {label} | {value:.3f} |" if isinstance(value, float)
-                         else f"| {label} | {value} |")
+             "| figure | value |", "|---|---|", *markdown_rows(graph.diagnostics or {})]
     return [*lines, ""]
 
 

@@ -3,6 +3,7 @@ training configuration nests :class:`GraphConfig`)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Literal
@@ -74,3 +75,18 @@ class GraphConfig:
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {', '.join(allowed)}, "
                                  f"got {getattr(self, name)!r}")
+
+
+WALK_FIELDS = ("walk_p", "walk_length", "negatives", "negative_power")
+"""The fields of :class:`GraphConfig` that set how the graph is walked, not how it is built."""
+
+
+def same_build(a: GraphConfig, b: GraphConfig) -> bool:
+    """Whether two configurations build the same graph (walk fields aside)."""
+    return all(getattr(a, f.name) == getattr(b, f.name)
+               for f in dataclasses.fields(GraphConfig) if f.name not in WALK_FIELDS)
+
+
+def with_walk(config: GraphConfig, walk: GraphConfig) -> GraphConfig:
+    """``config`` with the walk fields of ``walk``."""
+    return dataclasses.replace(config, **{name: getattr(walk, name) for name in WALK_FIELDS})

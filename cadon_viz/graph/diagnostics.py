@@ -8,6 +8,8 @@ figure is exact (computed from the walk matrices, not from sampled draws):
   anchors: the anchor's own sequence, another sequence of its category, another category.
 * ``negative_*``: the same for DON+Soft's negatives (the walker's mix of both branches,
   with a draw of the anchor itself redrawn, as the sampler does).
+* ``negative_perplexity``: how many negatives an anchor effectively draws from (the mean over
+  anchors of ``exp(entropy)`` of its row of the negative draw; ground truth not needed).
 * ``classes_found`` / ``class_purity``: of the graph's discovered classes (no K), when it
   has them: their number and the share of nodes in their class's majority category.
 """
@@ -22,6 +24,32 @@ import numpy as np
 if TYPE_CHECKING:
     from cadon_viz.graph.similarity import SimilarityGraph
     from cadon_viz.graph.walks import GraphWalker
+
+
+LABELS = (
+    ("edges", "pairs with W > 0"),
+    ("edge_precision", "share of W's weight on same-category edges"),
+    ("positive_same_sequence", "walk positives in the anchor's own sequence"),
+    ("positive_same_category", "walk positives in another sequence of its category"),
+    ("positive_other_category", "walk positives in another category"),
+    ("negative_same_category", "DON+Soft negatives of the anchor's category"),
+    ("negative_other_category", "DON+Soft negatives of another category"),
+    ("negative_perplexity", "nodes an anchor's negatives effectively come from"),
+    ("classes_found", "classes found without K (Louvain)"),
+    ("class_purity", "purity of those classes"),
+)
+"""``(key, label)`` of every figure, in the order reports and the app list them."""
+
+
+def markdown_rows(figures: dict) -> list[str]:
+    """``| label | value |`` rows of the figures present (3 decimals for fractions)."""
+    rows = []
+    for key, label in LABELS:
+        value = figures.get(key)
+        if value is not None:
+            rows.append(f"| {label} | {value:.3f} |" if isinstance(value, float)
+                        else f"| {label} | {value} |")
+    return rows
 
 
 def _codes(labels: Sequence[str | None]) -> np.ndarray | None:
@@ -54,6 +82,12 @@ def landing_shares(rows: np.ndarray, codes: np.ndarray) -> dict[str, float]:
     }
 
 
+def perplexity(rows: np.ndarray) -> float:
+    """Mean over rows of ``exp(entropy)``: the effective number of nodes a row draws from."""
+    logs = np.log(np.where(rows > 0, rows, 1.0))
+    return float(np.exp(-(rows * logs).sum(1)).mean())
+
+
 def class_purity(classes: np.ndarray, codes: np.ndarray) -> float:
     """Share of nodes whose category is the majority category of their class."""
     table = np.zeros((int(classes.max()) + 1, int(codes.max()) + 1), dtype=np.int64)
@@ -63,7 +97,7 @@ def class_purity(classes: np.ndarray, codes: np.ndarray) -> float:
 
 def negative_rows(walker: GraphWalker) -> np.ndarray:
     """Distribution of DON+Soft's negative node per anchor, anchor draws redrawn."""
-    rows = np.stack([walker.distribution(a) for a in range(walker.n)])
+    rows = walker.p * walker.walk_matrix() + (1 - walker.p) * walker.negative
     np.fill_diagonal(rows, 0.0)
     total = rows.sum(1, keepdims=True)
     return np.divide(rows, total, out=np.zeros_like(rows), where=total > 0)
@@ -90,11 +124,14 @@ def graph_diagnostics(graph: SimilarityGraph, walker: GraphWalker | None = None,
     }
     if graph.classes is not None:
         out["classes_found"] = int(len(np.unique(graph.classes)))
-    labels = graph.labels if labels is None else labels
-    codes = None if labels is None else _codes(labels)
-    if codes is None or n < 2:
+    if n < 2:
         return out
     walker = graph.walker() if walker is None else walker
+    out["negative_perplexity"] = perplexity(negative_rows(walker))
+    labels = graph.labels if labels is None else labels
+    codes = None if labels is None else _codes(labels)
+    if codes is None:
+        return out
     out["edge_precision"] = edge_precision(w, codes)
     for key, value in landing_shares(walker.walk_matrix(), codes).items():
         out[f"positive_{key}"] = value

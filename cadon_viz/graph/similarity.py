@@ -191,11 +191,12 @@ class SimilarityGraph:
         return len(self.names)
 
     def walker(self, p: float | None = None, length: int | None = None,
-               negatives: NegativeKind | None = None) -> GraphWalker:
+               negatives: NegativeKind | None = None,
+               negative_power: float | None = None) -> GraphWalker:
         """A :class:`cadon_viz.graph.walks.GraphWalker`; unset options from ``config``."""
         from cadon_viz.graph.walks import GraphWalker
 
-        return GraphWalker.from_graph(self, p=p, length=length, negatives=negatives)
+        return GraphWalker.from_graph(self, p, length, negatives, negative_power)
 
     def save(self, path) -> None:
         """Writes the graph to ``path`` (.npz) atomically (temp file, then rename)."""

@@ -12,8 +12,9 @@ callers that need another sequence can reject that case.
   confidence (the min-max normalised W-; uniform over the others if that row is all zero).
   ``gamma = 1`` draws in proportion to c; a larger ``gamma`` leans the draw towards the
   pairs the graph is surest about. The pair with the smallest W- has ``c = 0`` and is
-  never drawn. The confidence enters through the draw, so
-  the draw's loss weight is 1: in expectation the same as a uniform draw weighted by ``c``.
+  never drawn. The confidence enters through the draw only (the loss weight is 1): in
+  expectation this is a uniform draw weighted by ``c^gamma / mean_j c(anchor, j)^gamma``,
+  not by the paper's ``c`` (for ``gamma = 1``, by ``c`` up to that per-anchor factor).
 * ``"complement"``: in proportion to ``1 - P^L(anchor, j)``, the paper's ``1 - p`` (RWS
   draws from rows of ``1 - P^3``), with the loss weight ``c(anchor, j)``. Where P is sparse,
   ``1 - P^L`` is nearly 1 for almost every node, so this draw is close to uniform.
@@ -123,7 +124,7 @@ class GraphWalker:
     p: float = 0.5
     length: int = 1
     negatives: Literal["confidence", "complement"] = "confidence"
-    negative_power: float = 1.0
+    negative_power: float = 6.0
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.p <= 1.0:
@@ -138,7 +139,7 @@ class GraphWalker:
     def from_weights(
         W: np.ndarray, confidence: np.ndarray, p: float = 0.5, length: int = 1,
         negatives: Literal["confidence", "complement"] = "confidence",
-        negative_power: float = 1.0,
+        negative_power: float = 6.0,
     ) -> GraphWalker:
         """Walker from a weight matrix and a confidence matrix."""
         c = np.asarray(confidence, dtype=np.float64)
@@ -151,14 +152,15 @@ class GraphWalker:
 
     @staticmethod
     def from_graph(graph: SimilarityGraph, p: float | None = None, length: int | None = None,
-                   negatives: Literal["confidence", "complement"] | None = None
-                   ) -> GraphWalker:
+                   negatives: Literal["confidence", "complement"] | None = None,
+                   negative_power: float | None = None) -> GraphWalker:
         """Walker on a :class:`SimilarityGraph`; unset options come from ``graph.config``."""
         cfg = graph.config
         return GraphWalker.from_weights(
             graph.W, graph.confidence, cfg.walk_p if p is None else p,
             cfg.walk_length if length is None else length,
-            cfg.negatives if negatives is None else negatives, cfg.negative_power,
+            cfg.negatives if negatives is None else negatives,
+            cfg.negative_power if negative_power is None else negative_power,
         )
 
     @property

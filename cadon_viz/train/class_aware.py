@@ -11,8 +11,9 @@ terms between images of *different* sequences:
 * ``don-gt``: the same with ground-truth categories as classes.
 * ``don-soft``: anchor frames A, P of one sequence and a frame N of a negative
   sequence drawn from the graph; loss ``L_match(A,P) + L_nonmatch(A,P) +
-  c * L_nonmatch(A,N)`` with ``c`` the draw's weight: the confidence of the pair, or 1 when
-  the negative was drawn in proportion to (a power of) the confidence already.
+  c * L_nonmatch(A,N)`` with ``c`` the draw's weight: the confidence of the pair for a
+  complement draw, or 1 when the negative was drawn in proportion to a power of the
+  confidence (then the confidence enters through the draw, see ``graph/walks.py``).
 * ``don-soft-gt``: negatives drawn uniformly, ``c = 1`` when the ground-truth
   categories differ and 0 when they agree.
 """

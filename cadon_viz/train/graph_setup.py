@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from cadon_viz.graph.config import GraphConfig
+from cadon_viz.graph.config import GraphConfig, same_build, with_walk
 
 if TYPE_CHECKING:
     from cadon_viz.data import Scene
@@ -86,12 +86,26 @@ class TrainingGraph:
     features: object | None = None
 
 
-def _align(graph: SimilarityGraph, scenes: list[Scene], source: str) -> TrainingGraph:
+def _align(graph: SimilarityGraph, scenes: list[Scene], source: str,
+           walk: GraphConfig | None = None) -> TrainingGraph:
+    """Maps the graph onto the training sequences; ``walk`` replaces its walk settings.
+
+    Raises:
+        ValueError: when a training sequence has no node, or a node is not a training
+            sequence (a graph built with ``--include-test`` or for another dataset).
+    """
     index = {name: i for i, name in enumerate(graph.names)}
     missing = [s.name for s in scenes if s.name not in index]
     if missing:
         raise ValueError(f"{source}: the graph has no node for training sequence(s) "
                          f"{', '.join(missing[:5])}; rebuild it for this dataset")
+    extra = sorted(set(graph.names) - {s.name for s in scenes})
+    if extra:
+        raise ValueError(f"{source}: the graph has nodes that are not training sequences "
+                         f"({', '.join(extra[:5])}); build it without --include-test, for "
+                         "this dataset's training split")
+    if walk is not None:
+        graph = replace(graph, config=with_walk(graph.config, walk))
     node_of_scene = np.array([index[s.name] for s in scenes], dtype=np.int64)
     scene_of_node = np.full(len(graph.names), -1, dtype=np.int64)
     scene_of_node[node_of_scene] = np.arange(len(scenes))
@@ -118,27 +132,30 @@ def training_graph(
     """Loads ``graph_path``, or builds the graph of ``scenes`` (and saves it to ``save_to``)."""
     from cadon_viz.graph.similarity import SimilarityGraph, build_similarity_graph
 
-    if graph_path is not None:
-        return _align(SimilarityGraph.load(graph_path), scenes, str(graph_path))
     wanted = replace(config.graph, seed=seed)
-    if save_to is not None and Path(save_to).is_file():
-        try:  # a resumed run reuses the graph it built before, if built the same way
-            kept = SimilarityGraph.load(save_to)
-            if kept.config == wanted and kept.featuriser == config.featuriser:
-                return _align(kept, scenes, str(save_to))
-            log.info("rebuilding %s: it was built with other settings", save_to)
-        except ValueError:
-            log.info("rebuilding %s: it is unreadable or does not cover the training "
-                     "sequences", save_to)
+    if graph_path is not None:  # the file's graph, walked with this run's settings
+        return _align(SimilarityGraph.load(graph_path), scenes, str(graph_path), wanted)
     from cadon_viz.graph.features import FeaturiserConfig, featurise_sequences, make_featuriser
 
     featuriser = make_featuriser(
         config.featuriser,
         FeaturiserConfig(seed=seed, weights=config.featuriser_weights, device=device),
     )
-    log.info("building the similarity graph of %d sequences with %s", len(scenes),
-             config.featuriser)
+    kept = None
+    if save_to is not None and Path(save_to).is_file():
+        try:  # a resumed run reuses the graph it built before, if built the same way
+            kept = _align(SimilarityGraph.load(save_to), scenes, str(save_to), wanted)
+        except ValueError:
+            log.info("rebuilding %s: it is unreadable or does not cover the training "
+                     "sequences", save_to)
+    log.info("featurising %d sequences with %s", len(scenes), config.featuriser)
     feats = featurise_sequences(scenes, featuriser, max_frames=config.max_frames)
+    if kept is not None:
+        g = kept.graph
+        if (same_build(g.config, wanted) and g.featuriser == config.featuriser
+                and np.array_equal(g.frame_sequence, feats.sequence)):
+            return TrainingGraph(g, kept.node_of_scene, kept.scene_of_node, feats)
+        log.info("rebuilding %s: it was built with other settings", save_to)
     graph = build_similarity_graph(
         feats.features, feats.sequence, feats.names, feats.labels, feats.objects,
         wanted, featuriser=config.featuriser,

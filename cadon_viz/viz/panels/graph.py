@@ -62,26 +62,14 @@ def default_edges(graph) -> str:
     return "W" if (W > 0).any() else "similarity"
 
 
-_FIGURES = (
-    ("edge_precision", "W's weight on same-category edges"),
-    ("positive_same_sequence", "walk positives: own sequence"),
-    ("positive_same_category", "walk positives: same category"),
-    ("positive_other_category", "walk positives: other category"),
-    ("negative_same_category", "negatives: same category"),
-    ("negative_other_category", "negatives: other category"),
-    ("classes_found", "classes found without K"),
-    ("class_purity", "class purity"),
-)
-
-
 def diagnostics_markdown(graph) -> str:
     """The graph's stored diagnostics as a small table ('' when it has none)."""
+    from cadon_viz.graph.diagnostics import markdown_rows
+
     figures = getattr(graph, "diagnostics", None) if graph is not None else None
     if not figures:
         return ""
-    rows = [f"| {label} | {figures[key]:.3g} |" if isinstance(figures[key], float)
-            else f"| {label} | {figures[key]} |"
-            for key, label in _FIGURES if figures.get(key) is not None]
+    rows = markdown_rows(figures)
     head = (f"**Graph diagnostics** ({figures.get('edges', '?')} edges of "
             f"{figures.get('pairs', '?')} pairs; ground truth used to report only)")
     return "\n".join([head, "", "| figure | value |", "|---|---|", *rows]) if rows else head
