@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The paper's protocol on the cans-books preset, scaled to 2 CPU cores: every command that made
-# docs/results/report.md, in order, and the time the whole run took. About 1.5 hours on 2
-# idle cores (eight 1,000-step trainings, two at a time); on a GPU use scripts/gpu_protocol.sh.
+# docs/results/report.md, in order, and the time the whole run took. About 2 hours on 2
+# idle cores (twelve 1,000-step trainings, two at a time); on a GPU use scripts/gpu_protocol.sh.
 #
 #   scripts/protocol_cans_books.sh               # SEED=0 ITERATIONS=1000
 set -euo pipefail
@@ -19,8 +19,9 @@ $V/cadon-viz generate --out "$DATA" --preset cans-books --seed 0 --width 160 --h
 # diagnostics against the ground truth (last line JSON)
 $V/cadon-viz graph "$DATA" --out "$RESULTS/graph/graph.npz" --max-frames 50 --seed "$SEED" --quiet
 
-common="--lr 1e-3 --network.backbone resnet18 --network.no-imagenet --no-progress \
-  --checkpoint-every 250 --iterations $ITERATIONS --seed $SEED"
+recipe="--lr 1e-3 --network.backbone resnet18 --network.no-imagenet --no-progress \
+  --checkpoint-every 250 --iterations $ITERATIONS"
+common="$recipe --seed $SEED"
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}  # two trainings side by side, one core each
 train() { $V/cadon-viz train "$DATA" --variant "$1" --out "$RUNS/$2" $common "${@:3}"; }
 # the five methods ...
@@ -48,6 +49,17 @@ $V/cadon-viz eval correspondence --benchmark labelling/cb320/keypoints.json \
 $V/cadon-viz eval classify "$DATA" --weights "$RUNS/don" --out "$RESULTS/classify"
 $V/cadon-viz eval tsne "$DATA" --models "$RUNS/don" "$RUNS/don-gt" "$RUNS/don-hard" \
   "$RUNS/don-soft" --out "$RESULTS/tsne"
+# DON and DON+Soft at two more training seeds, scored on the same pairs: the spread over seeds
+for seed in 1 2; do
+  (common="$recipe --seed $seed"; train don "../cb_seed$seed/don") &
+  (common="$recipe --seed $seed"; train don-soft "../cb_seed$seed/don-soft") &
+  wait
+  $V/cadon-viz eval correspondence --benchmark "$RESULTS/keypoints.json" \
+    --models "runs/cb_seed$seed/don" "runs/cb_seed$seed/don-soft" --reference don \
+    --out "results/cb_seed$seed/correspondence"
+done
+$V/python scripts/seed_table.py "$RESULTS/correspondence" results/cb_seed1/correspondence \
+  results/cb_seed2/correspondence > docs/results/cans-books/seeds.md
 cp docs/results/cans-books/notes.md "$RESULTS/notes.md"
 $V/cadon-viz report --results "$RESULTS" --out docs/results/report.md \
   --title "cans-books at CPU scale"
