@@ -44,10 +44,11 @@ def main() -> None:
         sys.exit(__doc__)
     table = collect(folders)
     for kind, per in table.items():
-        print(f"\n**{kind}** ({len(folders)} seeds: mean +- std [min, max])\n")
+        print(f"\n**{kind}** (over up to {len(folders)} seeds: mean +- std [min, max])\n")
         print("| method | <0.05 | median | AUC@0.10 |\n|---|---|---|---|")
         for name, figs in per.items():
             cells = [f"{s['mean']:.3f} +- {s['std']:.3f} [{s['min']:.3f}, {s['max']:.3f}]"
+                     if s["runs"] > 1 else f"{s['mean']:.3f} (1 seed)"
                      for s in (figs[k] for k in FIGURES)]
             print(f"| {name} | " + " | ".join(cells) + " |")
     print(json.dumps(table))
