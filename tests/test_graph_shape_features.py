@@ -97,3 +97,14 @@ def test_featuriser_needs_fit_and_frames(spheres):
         feat([f.rgb() for f in frames], [f.mask() for f in frames])
     with pytest.raises(FeaturiserError, match="at least one frame"):
         feat.fit([])
+
+
+def test_frames_seen_by_fit_are_summarised_once(spheres, monkeypatch):
+    import cadon_viz.graph.shape_features as sf
+
+    calls = []
+    real = sf.frame_summary
+    monkeypatch.setattr(sf, "frame_summary", lambda *a, **k: calls.append(1) or real(*a, **k))
+    scenes = spheres.training_sequences()
+    featurise_sequences(scenes, make_featuriser("shape-colour"))
+    assert len(calls) == sum(len(s.frames) for s in scenes)  # fit read them; reuse after

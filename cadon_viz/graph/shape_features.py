@@ -141,10 +141,14 @@ class ShapeColourFeaturiser(Featuriser):
         self.dim = 3 + config.hue_bins * config.saturation_bins + config.grey_bins
         self.mean: np.ndarray | None = None
         self.scale: np.ndarray | None = None
+        self._fitted: dict[tuple[str, int], np.ndarray] = {}  # summaries read by fit
 
     def summaries(self, frames: Sequence[Frame]) -> np.ndarray:
-        """``(B, dim)`` unscaled summaries."""
-        rows = [frame_summary(f.rgb(), f.depth(), f.mask(), f.K, self.config) for f in frames]
+        """``(B, dim)`` unscaled summaries (frames seen by :meth:`fit` are not read again)."""
+        rows = [self._fitted.get((str(f.scene_dir), f.index))
+                if (str(f.scene_dir), f.index) in self._fitted
+                else frame_summary(f.rgb(), f.depth(), f.mask(), f.K, self.config)
+                for f in frames]
         return np.array(rows, dtype=np.float64).reshape(len(rows), self.dim)
 
     def fit(self, sequences: Sequence[Sequence[Frame]]) -> None:
@@ -152,7 +156,10 @@ class ShapeColourFeaturiser(Featuriser):
         frames = [f for s in sequences for f in s]
         if not frames:
             raise FeaturiserError("shape-colour needs at least one frame to fit")
+        self._fitted = {}
         x = self.summaries(frames)
+        self._fitted = {(str(f.scene_dir), f.index): row
+                        for f, row in zip(frames, x, strict=True)}
         std = x.std(0)
         std[std < 1e-9] = 1.0
         n_colour = self.dim - 3

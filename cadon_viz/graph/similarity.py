@@ -35,21 +35,19 @@ small assignment problems are solved in vectorised chunks (see ``assignment.py``
 
 from __future__ import annotations
 
-import dataclasses
-import json
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
 
 from cadon_viz.graph.assignment import batched_min_assignment
-from cadon_viz.graph.config import GraphConfig, NegativeKind, WPlusKind
+from cadon_viz.graph.config import GraphConfig, WPlusKind
 from cadon_viz.graph.kmeans import Progress, global_kmeans, local_kmeans
+from cadon_viz.graph.store import SimilarityGraph
 
 if TYPE_CHECKING:
-    from cadon_viz.graph.walks import GraphWalker
+    pass
 
 def centroid_distances(centroids: np.ndarray) -> np.ndarray:
     """Euclidean distances between all local centroids, ``(n, k, F) -> (n, n, k, k)``.
@@ -137,86 +135,6 @@ def histograms(sequence: np.ndarray, clusters: np.ndarray, n_nodes: int, k: int)
     """``(n_nodes, k)`` int64 counts of every node's frames per global cluster."""
     flat = np.asarray(sequence, dtype=np.int64) * k + np.asarray(clusters, dtype=np.int64)
     return np.bincount(flat, minlength=n_nodes * k).reshape(n_nodes, k)
-
-
-@dataclass(frozen=True, eq=False)
-class SimilarityGraph:
-    """The similarity graph and everything needed to inspect or extend it.
-
-    Attributes:
-        names: ``n`` node names (scene names).
-        W: ``(n, n)`` float64 edge weights ``max(lam W+ - W-, 0)``, zero diagonal.
-        W_minus: ``(n, n)`` float64 matched centroid distance per pair and dimension.
-        W_plus: ``(n, n)`` float64 global-cluster overlap.
-        confidence: ``(n, n)`` float64 min-max normalised W-.
-        local_centroids: ``(n, N_l, F)`` float32, zero beyond ``local_counts``.
-        local_counts: ``(n,)`` int64 real local centroids per node.
-        global_centroids: ``(N_g, F)`` float32.
-        global_histograms: ``(n, N_g)`` int64 frames per node and global cluster.
-        frame_sequence: ``(N,)`` int64 node of every frame.
-        frame_clusters: ``(N,)`` int64 global cluster of every frame.
-        labels: Ground-truth category per node (``None`` entries when unknown), or ``None``.
-        objects: Ground-truth object instance per node, or ``None``.
-        config: The build parameters.
-        featuriser: Name of the featuriser that produced the frame features ("" if unknown).
-        classes: Optional ``(n,)`` int64 class per node (e.g. from
-            :func:`cadon_viz.graph.classes.discover_classes`), or ``None``.
-        classes_method: How ``classes`` were obtained ("" if none).
-        feature_scale: Global factor applied to the features for W- (1 for ``scale="none"``);
-            ``local_centroids`` are in the unscaled feature space.
-        diagnostics: Figures measured on the graph (see ``diagnostics.py``), or ``None``.
-    """
-
-    names: tuple[str, ...]
-    W: np.ndarray
-    W_minus: np.ndarray
-    W_plus: np.ndarray
-    confidence: np.ndarray
-    local_centroids: np.ndarray
-    local_counts: np.ndarray
-    global_centroids: np.ndarray
-    global_histograms: np.ndarray
-    frame_sequence: np.ndarray
-    frame_clusters: np.ndarray
-    labels: tuple[str | None, ...] | None = None
-    objects: tuple[str | None, ...] | None = None
-    config: GraphConfig = GraphConfig()
-    featuriser: str = ""
-    classes: np.ndarray | None = None
-    classes_method: str = ""
-    feature_scale: float = 1.0
-    diagnostics: dict | None = None
-
-    def __len__(self) -> int:
-        return len(self.names)
-
-    def walker(self, p: float | None = None, length: int | None = None,
-               negatives: NegativeKind | None = None,
-               negative_power: float | None = None) -> GraphWalker:
-        """A :class:`cadon_viz.graph.walks.GraphWalker`; unset options from ``config``."""
-        from cadon_viz.graph.walks import GraphWalker
-
-        return GraphWalker.from_graph(self, p, length, negatives, negative_power)
-
-    def save(self, path) -> None:
-        """Writes the graph to ``path`` (.npz) atomically (temp file, then rename)."""
-        from cadon_viz.graph.store import save_graph
-
-        save_graph(self, path)
-
-    @staticmethod
-    def load(path) -> SimilarityGraph:
-        """Reads a graph written by :meth:`save`.
-
-        Raises:
-            GraphFileError: naming the file, if it is unreadable, incomplete or inconsistent.
-        """
-        from cadon_viz.graph.store import load_graph
-
-        return load_graph(path)
-
-    def config_json(self) -> str:
-        return json.dumps(dataclasses.asdict(self.config), sort_keys=True)
 
 
 def build_similarity_graph(

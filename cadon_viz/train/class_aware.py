@@ -37,7 +37,6 @@ from cadon_viz.train.variants import (
     Variant,
     VariantContext,
     don_terms,
-    register_variant,
 )
 
 log = logging.getLogger(__name__)
@@ -287,21 +286,17 @@ def ground_truth_negatives(scenes):
     return negative
 
 
-@register_variant("don-hard")
-def _make_hard(context: VariantContext) -> Variant:
+def make_hard(context: VariantContext) -> Variant:
     return HardSampler(context, lambda scenes: graph_classes(context, scenes))
 
 
-@register_variant("don-gt")
-def _make_gt(context: VariantContext) -> Variant:
+def make_gt(context: VariantContext) -> Variant:
     return HardSampler(context, ground_truth_classes)
 
 
-@register_variant("don-soft")
-def _make_soft(context: VariantContext) -> Variant:
+def make_soft(context: VariantContext) -> Variant:
     return SoftSampler(context, lambda scenes: graph_negatives(context, scenes))
 
 
-@register_variant("don-soft-gt")
-def _make_soft_gt(context: VariantContext) -> Variant:
+def make_soft_gt(context: VariantContext) -> Variant:
     return SoftSampler(context, ground_truth_negatives)

@@ -4,7 +4,8 @@ A variant turns a step's random numbers into a :class:`Batch`: a stack of
 images plus loss terms over pixel pairs of those images (matches, non-matches,
 optionally weighted). The loop runs the network once over ``batch.images`` and
 sums the terms, so a new variant only decides *which pixels* to pull together
-or push apart. Register one with::
+or push apart. Register one with (the built-in class-aware ones are named in :data:`_VARIANTS` and
+imported on first use)::
 
     @register_variant("don-soft")
     def _make(context: VariantContext) -> Variant:
@@ -17,6 +18,7 @@ images of different objects, with a confidence as the term's weight.
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -98,7 +100,14 @@ class VariantContext:
 
 
 VariantFactory = Callable[[VariantContext], Variant]
-_VARIANTS: dict[str, VariantFactory] = {}
+_VARIANTS: dict[str, VariantFactory | str] = {
+    name: f"cadon_viz.train.class_aware:{factory}"
+    for name, factory in (("don-hard", "make_hard"), ("don-gt", "make_gt"),
+                          ("don-soft", "make_soft"), ("don-soft-gt", "make_soft_gt"))
+}
+"""name -> factory, or ``"module:function"`` imported on first use: the class-aware variants
+live in ``class_aware.py``, which builds on this module, so this one names them instead of
+importing them."""
 
 
 def register_variant(name: str) -> Callable[[VariantFactory], VariantFactory]:
@@ -113,22 +122,19 @@ def register_variant(name: str) -> Callable[[VariantFactory], VariantFactory]:
     return wrap
 
 
-def _load_builtin() -> None:
-    # The class-aware variants register themselves on import; it imports this module.
-    import cadon_viz.train.class_aware  # noqa: F401
-
-
 def variant_names() -> list[str]:
-    _load_builtin()
     return sorted(_VARIANTS)
 
 
 def make_variant(name: str, context: VariantContext) -> Variant:
     """Builds the registered variant ``name``."""
-    _load_builtin()
     if name not in _VARIANTS:
         raise ValueError(f"unknown training variant {name!r}; known: {', '.join(variant_names())}")
-    return _VARIANTS[name](context)
+    factory = _VARIANTS[name]
+    if isinstance(factory, str):
+        module, _, attr = factory.partition(":")
+        factory = _VARIANTS[name] = getattr(importlib.import_module(module), attr)
+    return factory(context)
 
 
 # --------------------------------------------------------------------------- don
