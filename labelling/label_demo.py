@@ -9,7 +9,7 @@ labels with the simulated ground truth (mean / median / max pixel distance).
     .venv/bin/cadon-viz generate --out /tmp/demo --preset demo --seed 0
     .venv/bin/python labelling/label_demo.py --dataset /tmp/demo
 
-Options: --out (labelling/demo), --corrections (a second pass), --annotator,
+Options: --out (labelling/demo), --corrections (a second pass), --annotator, --kinds,
 --screenshot PATH (the panel after the last image), --review SCENE:FRAME (also import
 that frame's simulation labels in the browser for review, into OUT-review/).
 """
@@ -117,12 +117,16 @@ def main() -> int:
     p.add_argument("--annotator", default="reviewer")
     p.add_argument("--screenshot", type=Path, default=None)
     p.add_argument("--review", default=None, help="SCENE:FRAME to import sim labels for")
+    p.add_argument("--kinds", default="multi_object", choices=["all", "multi_object",
+                                                               "single_object"],
+                   help="images the served tool lists (all: the clicks include "
+                        "single-object sequences)")
     args = p.parse_args()
     dataset, schema = Dataset.open(args.dataset), load_schema(SCHEMA)
     clicks = yaml.safe_load(args.clicks.read_text())
     from playwright.sync_api import sync_playwright
 
-    server = Server(args.dataset, SCHEMA, args.out, annotator=args.annotator, kinds="multi_object")
+    server = Server(args.dataset, SCHEMA, args.out, annotator=args.annotator, kinds=args.kinds)
     try:
         with sync_playwright() as pw:
             browser = launch_chromium(pw)
