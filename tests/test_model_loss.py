@@ -42,6 +42,16 @@ def test_nonmatch_loss_divides_by_hard_negatives_only():
     assert nonmatch_loss(far_a, far_b).item() == 0.0
 
 
+def test_nonmatch_loss_over_all_pairs_fades_as_pairs_clear_the_margin():
+    d_a, d_b = _at_distances([0.1, 0.3, 0.6, 2.0])
+    # hinges 0.4, 0.2, 0, 0 -> (0.16 + 0.04) / 4: the two cleared pairs count
+    assert nonmatch_loss(d_a, d_b, 0.5, normalise="all").item() == pytest.approx(
+        0.05, abs=1e-5)
+    w = torch.tensor([1.0, 0.5, 1.0, 0.0])  # the zero-weight pair does not count
+    assert nonmatch_loss(d_a, d_b, 0.5, w, normalise="all").item() == pytest.approx(
+        (0.16 + 0.02) / 3, abs=1e-5)
+
+
 def test_weighted_nonmatch_loss_scales_pairs_and_ignores_zero_weights():
     d_a, d_b = _at_distances([0.1, 0.3, 0.6])
     w = torch.tensor([1.0, 0.5, 1.0])

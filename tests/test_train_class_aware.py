@@ -20,6 +20,7 @@ from cadon_viz.train.class_aware import (
     ground_truth_classes,
     ground_truth_negatives,
     object_pixel_pairs,
+    soft_scale,
 )
 from cadon_viz.train.config import TrainConfig
 from cadon_viz.train.graph_setup import ClassAwareConfig
@@ -165,6 +166,26 @@ def test_soft_weight_scales_the_cross_sequence_term(spheres):
     assert scales["nonmatch_negative"] == 0.25 and scales["match"] == 1.0
     with pytest.raises(ValueError, match="soft_weight"):
         ClassAwareConfig(soft_weight=-1.0)
+
+
+def test_soft_warmup_ramps_the_term_and_normalise_reaches_it(spheres):
+    aware = dataclasses.replace(SMALL.class_aware, soft_weight=0.5, soft_warmup=4,
+                                soft_normalise="all")
+    sampler = SoftSampler(context(spheres, dataclasses.replace(SMALL, class_aware=aware)),
+                          ground_truth_negatives)
+    seen = []
+    for step in (0, 1, 3, 10):
+        batch = sampler.sample(step, step_random(0, step, 0, torch.device("cpu")))
+        term = next(t for t in batch.terms if t.name == "nonmatch_negative")
+        seen.append(term.scale)
+        assert term.normalise == "all"
+        assert all(t.normalise == "hard" for t in batch.terms if t is not term)
+    assert seen == pytest.approx([0.125, 0.25, 0.5, 0.5])
+    assert soft_scale(7, 1.0, 0) == 1.0
+    with pytest.raises(ValueError, match="soft_warmup"):
+        ClassAwareConfig(soft_warmup=-1)
+    with pytest.raises(ValueError, match="soft_normalise"):
+        ClassAwareConfig(soft_normalise="mean")  # type: ignore[arg-type]
 
 
 @pytest.mark.parametrize("content", [None, b"not a zip file"])

@@ -4,7 +4,9 @@ The Dense Object Nets loss is a sum of terms, each over a set of pixel pairs:
 
 * matches: ``L_match = mean ||d_a - d_b||^2``;
 * non-matches: ``L_nonmatch = sum max(0, M - ||d_a - d_b||)^2 / n_hard``, with
-  ``n_hard`` the number of non-matches whose hinge is non-zero.
+  ``n_hard`` the number of non-matches whose hinge is non-zero (or, with
+  ``normalise="all"``, divided by the number of pairs instead, so the term fades as
+  its pairs satisfy the margin).
 
 A :class:`PairTerm` names pixels in a batch of descriptor images (any two
 images, so class-aware variants can push apart descriptors of different
@@ -18,6 +20,7 @@ from typing import Literal
 
 import torch
 
+Normalise = Literal["hard", "all"]
 DEFAULT_MARGIN = 0.5
 _EPS = 1e-12
 
@@ -56,6 +59,7 @@ def nonmatch_loss(
     d_b: torch.Tensor,
     margin: float = DEFAULT_MARGIN,
     weight: torch.Tensor | None = None,
+    normalise: Normalise = "hard",
 ) -> torch.Tensor:
     """Hinge loss on non-matches, normalised by the number of hard non-matches.
 
@@ -68,14 +72,16 @@ def nonmatch_loss(
         d_b: ``(N, D)`` descriptors of the second pixels (any image).
         margin: Hinge margin ``M``.
         weight: Optional ``(N,)`` weight per pair.
+        normalise: ``hard`` divides by the hard pairs (the paper's), ``all`` by every pair
+            of non-zero weight, so the loss shrinks as more pairs clear the margin.
     """
     h = hinge(descriptor_distance(d_a, d_b), margin)
     squared = h**2
-    hard = h > 0
+    counted = h > 0 if normalise == "hard" else torch.ones_like(h, dtype=torch.bool)
     if weight is not None:
         squared = weight * squared
-        hard = hard & (weight > 0)
-    return squared.sum() / hard.sum().clamp_min(1).to(squared.dtype)
+        counted = counted & (weight > 0)
+    return squared.sum() / counted.sum().clamp_min(1).to(squared.dtype)
 
 
 def gather_descriptors(
@@ -126,6 +132,7 @@ class PairTerm:
         uv_b: ``(N, 2)`` second pixel.
         weight: Optional ``(N,)`` per-pair weight (confidence).
         scale: Multiplier of this term in the total loss.
+        normalise: What a non-match term divides by (see :func:`nonmatch_loss`).
     """
 
     name: str
@@ -136,6 +143,7 @@ class PairTerm:
     uv_b: torch.Tensor
     weight: torch.Tensor | None = None
     scale: float = 1.0
+    normalise: Normalise = "hard"
 
     def __len__(self) -> int:
         return int(self.uv_a.shape[0])
@@ -150,7 +158,7 @@ def term_loss(
     if term.kind == "match":
         return match_loss(d_a, d_b, term.weight)
     if term.kind == "nonmatch":
-        return nonmatch_loss(d_a, d_b, margin, term.weight)
+        return nonmatch_loss(d_a, d_b, margin, term.weight, term.normalise)
     raise ValueError(f"unknown loss term kind {term.kind!r} (term {term.name!r})")
 
 

@@ -159,7 +159,16 @@ def _filter_terms(terms: tuple[PairTerm, ...], allowed: torch.Tensor):
     for t in terms:
         keep = allowed[t.index_a]
         yield PairTerm(t.name, t.kind, t.index_a[keep], t.uv_a[keep], t.index_b[keep],
-                       t.uv_b[keep], None if t.weight is None else t.weight[keep], t.scale)
+                       t.uv_b[keep], None if t.weight is None else t.weight[keep], t.scale,
+                       t.normalise)
+
+
+def soft_scale(step: int, weight: float, warmup: int) -> float:
+    """The cross-sequence term's scale at 0-based ``step``: a linear ramp over ``warmup``
+    steps from ``weight / warmup`` up to ``weight``, then ``weight``."""
+    if warmup <= 0:
+        return weight
+    return weight * min(1.0, (step + 1) / warmup)
 
 
 class SoftSampler(DonSampler):
@@ -177,8 +186,10 @@ class SoftSampler(DonSampler):
         self.graph = getattr(self.negative, "graph", None)
         self.frames_per_scene = np.array([len(s.frames) for s in self.scenes])
         self.negative_pairs = context.config.sampling.num_nonmatch_object
-        self.negative_scale = context.config.class_aware.soft_weight
-        self.separate_negatives = context.config.class_aware.separate_negatives
+        aware = context.config.class_aware
+        self.negative_scale, self.warmup = aware.soft_weight, aware.soft_warmup
+        self.negative_normalise = aware.soft_normalise
+        self.separate_negatives = aware.separate_negatives
         if self.separate_negatives and context.world_size > 1:
             raise ValueError("class_aware.separate_negatives needs a single training process "
                              "(two forward passes per step do not suit DistributedDataParallel)")
@@ -201,7 +212,8 @@ class SoftSampler(DonSampler):
         w = torch.as_tensor(weights, device=self.device)[pairs.pair]
         negative = PairTerm("nonmatch_negative", "nonmatch", pairs.pair, pairs.uv_a,
                             pairs.pair + 2 * p, pairs.uv_b, weight=w,
-                            scale=self.negative_scale)
+                            scale=soft_scale(step, self.negative_scale, self.warmup),
+                            normalise=self.negative_normalise)
         info = {
             "frames": [(self.scenes[s].name, self.scenes[n].name) for (s, _, _), (n, _) in
                        zip(chosen, negatives, strict=True)],

@@ -10,7 +10,7 @@ import json
 import logging
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
@@ -40,6 +40,11 @@ class ClassAwareConfig:
             the DON terms (the paper's loss: 1).
         separate_negatives: Run DON+Soft's negative images through the network in a pass of
             their own, so BatchNorm's statistics of the anchor pair are those of plain DON.
+        soft_normalise: What DON+Soft's cross-sequence hinge divides by: ``hard`` (the
+            paper's: its hard pairs, so it keeps full strength while any pair is inside the
+            margin) or ``all`` (all its pairs, so it fades as the objects separate).
+        soft_warmup: Steps over which DON+Soft's cross-sequence term ramps linearly from 0
+            to ``soft_weight`` (0: full weight from the first step).
         graph: The similarity graph's build and walk parameters (lambda, N_l, N_g, the W+
             kind, the walk's p and length, the negative draw); the seed is the run's.
     """
@@ -52,6 +57,8 @@ class ClassAwareConfig:
     own_positive: float = 0.5
     soft_weight: float = 1.0
     separate_negatives: bool = False
+    soft_normalise: Literal["hard", "all"] = "hard"
+    soft_warmup: int = 0
     graph: GraphConfig = field(default_factory=GraphConfig)
 
     def __post_init__(self) -> None:
@@ -65,6 +72,11 @@ class ClassAwareConfig:
                              f"{self.own_positive}")
         if not self.soft_weight >= 0:
             raise ValueError(f"class_aware.soft_weight must be >= 0, got {self.soft_weight}")
+        if self.soft_normalise not in ("hard", "all"):
+            raise ValueError(f"class_aware.soft_normalise must be 'hard' or 'all', got "
+                             f"{self.soft_normalise!r}")
+        if self.soft_warmup < 0:
+            raise ValueError(f"class_aware.soft_warmup must be >= 0, got {self.soft_warmup}")
         if self.max_frames is not None and self.max_frames < 1:
             raise ValueError(f"class_aware.max_frames must be >= 1, got {self.max_frames}")
 
