@@ -23,6 +23,9 @@ lines run through pixel centres every 5 pixels, darker every 10.
 ``corners``: the same windows at the corners of an object's outline in the instance mask
 (where to look for a book's corners; no keypoint is used).
 
+``check``: a thin cross at each position of a clicks file, on 15x15-pixel windows at 12x,
+to see whether it sits on the vertex it names (and move it by eye where not).
+
 ``zoom``: 25x25-pixel windows at 12x around rough positions read off those crops, with
 every 5th coordinate written, to read a position to a fraction of a pixel:
 
@@ -210,6 +213,32 @@ def corners(args) -> None:
         sheet(tiles[s:s + 6], 3).save(args.out.with_name(f"{args.out.stem}_{s // 6}.png"))
 
 
+def check(args) -> None:
+    """15x15-pixel windows at 12x with a thin cross (open at the centre) at each position
+    of a clicks file (scene -> frame -> object id -> keypoint -> [u, v]), to see by eye
+    whether it sits on the vertex it names."""
+    clicks = yaml.safe_load(args.clicks.read_text())
+    ds = Dataset.open(args.dataset)
+    tiles = []
+    for scene_name, frames in clicks.items():
+        for frame, objects in frames.items():
+            rgb = ds.scene(scene_name).frame(int(frame)).rgb()
+            for _object_id, keypoints in objects.items():
+                for name, (u, v) in keypoints.items():
+                    x0, y0, s = round(u) - 7, round(v) - 7, 12
+                    img = crop(rgb, x0, y0, 15, 15, s, numbers=True)
+                    draw = ImageDraw.Draw(img)
+                    X, Y = (u - x0 + 0.5) * s, (v - y0 + 0.5) * s
+                    for a, b in ((-30, -6), (6, 30)):
+                        draw.line([(X + a, Y), (X + b, Y)], fill=(255, 0, 255), width=1)
+                        draw.line([(X, Y + a), (X, Y + b)], fill=(255, 0, 255), width=1)
+                    tiles.append((f"{scene_name[:12]}:{frame} {name.replace('_corner', '')}",
+                                  img))
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    for k in range(0, len(tiles), 15):
+        sheet(tiles[k:k + 15], 5).save(args.out.with_name(f"{args.out.stem}_{k // 15}.png"))
+
+
 def zoom(args) -> None:
     """25x25-pixel windows at 12x around rough positions read off an ``objects`` crop,
     numbered every 5 pixels, nothing drawn on them."""
@@ -256,8 +285,13 @@ def main() -> int:
     k.add_argument("--out", type=Path, required=True, help="PNG file stem")
     k.add_argument("--objects", nargs="+", required=True, help="SCENE:FRAME:ID ...")
     k.add_argument("--n", type=int, default=4)
+    c = sub.add_parser("check")
+    c.add_argument("--dataset", type=Path, required=True)
+    c.add_argument("--out", type=Path, required=True, help="PNG file stem")
+    c.add_argument("--clicks", type=Path, required=True, help="clicks YAML")
     args = ap.parse_args()
-    {"audit": audit, "objects": objects, "zoom": zoom, "corners": corners}[args.what](args)
+    {"audit": audit, "objects": objects, "zoom": zoom, "corners": corners,
+     "check": check}[args.what](args)
     return 0
 
 
