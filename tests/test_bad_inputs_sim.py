@@ -80,15 +80,22 @@ def test_generate_workers_out_of_range(capsys, tmp_path):
 
 
 def _generate_until(out: Path, stop) -> subprocess.CompletedProcess:
-    """Runs `cadon-viz generate` (demo preset, one worker) in its own process group and
-    calls ``stop(process)`` once its third scene has begun."""
+    """Runs `cadon-viz generate` (cans-books preset at 160x120: 1,012 frames, so the stop
+    lands mid-run even on a loaded machine; one worker) in its own process group and calls
+    ``stop(process)`` once its third scene has begun."""
     process = subprocess.Popen(
-        [sys.executable, "-m", "cadon_viz.cli", "generate", "--out", str(out)],
+        [sys.executable, "-m", "cadon_viz.cli", "generate", "--out", str(out), "--preset",
+         "cans-books", "--width", "160", "--height", "120"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     deadline = time.monotonic() + 120
-    while not (out / "seq_002_mug_01").exists() and process.poll() is None:
+
+    def scenes_begun() -> int:
+        return sum(1 for p in out.glob("seq_*") if p.is_dir()) if out.is_dir() else 0
+
+    while scenes_begun() < 3 and process.poll() is None:
         assert time.monotonic() < deadline, "generate did not reach its third scene"
         time.sleep(0.05)
+    assert process.poll() is None, "generate ended before it could be stopped"
     stop(process)
     stdout, stderr = process.communicate(timeout=60)  # until the workers are gone too
     return subprocess.CompletedProcess(process.args, process.returncode, stdout, stderr)
