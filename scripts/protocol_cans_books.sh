@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The paper's protocol on the cans-books preset, scaled to 2 CPU cores: every command that made
-# docs/results/report.md, in order, and the time the whole run took. About 2 hours on 2
-# idle cores (twelve 1,000-step trainings, two at a time); on a GPU use scripts/gpu_protocol.sh.
+# docs/results/report.md, in order, and the time the whole run took. About 4 hours on 2
+# idle cores (twenty-one trainings of 1,000 or 2,000 steps, two at a time); on a GPU use
+# scripts/gpu_protocol.sh.
 #
 #   scripts/protocol_cans_books.sh               # SEED=0 ITERATIONS=1000
 set -euo pipefail
@@ -60,6 +61,36 @@ for seed in 1 2; do
 done
 $V/python scripts/seed_table.py "$RESULTS/correspondence" results/cb_seed1/correspondence \
   results/cb_seed2/correspondence > docs/results/cans-books/seeds.md
+
+# quality against steps: DON and DON+Soft to 2,000 steps, every 250-step checkpoint kept and
+# scored on the same pairs (docs/results/cans-books/curve.md)
+curve="$recipe --seed $SEED --iterations 2000 --keep-checkpoints 8"
+(common="$curve"; train don ../cb_curve/don) &
+(common="$curve"; train don-soft ../cb_curve/don-soft) &
+wait
+$V/python scripts/steps_curve.py --benchmark "$RESULTS/keypoints.json" --runs runs/cb_curve/don \
+  runs/cb_curve/don-soft --steps 250 500 1000 1500 2000 --out "$RESULTS/curve"
+# the cross hinge divided by all its pairs instead of the hard ones (1,000 steps)
+train don-soft don-soft-all --class-aware.soft-normalise all --keep-checkpoints 8
+$V/python scripts/steps_curve.py --benchmark "$RESULTS/keypoints.json" --runs runs/cb_curve/don \
+  runs/cb_curve/don-soft "$RUNS/don-soft-all" --steps 1000 --out "$RESULTS/fix_all"
+# D = 16: DON and DON+Soft at three seeds, paired on the same pairs (docs/results/cans-books/d16.md)
+for seed in 0 1 2; do
+  d16="$recipe --seed $seed --network.descriptor-dim 16 --keep-checkpoints 8"
+  (common="$d16"; train don "../cb_d16_seed$seed/don-d16") &
+  (common="$d16"; train don-soft "../cb_d16_seed$seed/don-soft-d16") &
+  wait
+  $V/python scripts/steps_curve.py --benchmark "$RESULTS/keypoints.json" \
+    --runs "runs/cb_d16_seed$seed/don-d16" "runs/cb_d16_seed$seed/don-soft-d16" \
+    --steps 1000 --out "results/cb_d16_seed$seed"
+done
+$V/python scripts/seed_table.py results/cb_d16_seed{0,1,2}/step_001000 \
+  > docs/results/cans-books/d16_seeds.md
+$V/python scripts/descriptor_spread.py "$DATA" --models runs/cb_curve/don/checkpoints/step_001000 \
+  runs/cb_curve/don-soft/checkpoints/step_001000 runs/cb_d16_seed0/don-d16 \
+  runs/cb_d16_seed0/don-soft-d16 > "$RESULTS/descriptor_spread.md"
+cp "$RESULTS/curve/curve.md" docs/results/cans-books/curve.md
+cp "$RESULTS/curve/curve.png" docs/results/cans-books/curve.png
 cp docs/results/cans-books/notes.md "$RESULTS/notes.md"
 $V/cadon-viz report --results "$RESULTS" --out docs/results/report.md \
   --title "cans-books at CPU scale"

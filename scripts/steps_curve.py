@@ -27,24 +27,36 @@ def _variant(stem: Path) -> str:
     return json.loads(stem.with_suffix(".json").read_text())["variant"]
 
 
-def _label(run: Path, stem: Path) -> str:
+def _label(stem: Path) -> str:
     """The method name ``cadon-viz eval correspondence`` gives a checkpoint stem."""
     variant = _variant(stem)
     return f"{variant}:{stem.name}" if variant not in stem.name else stem.name
 
 
+def _named(run: Path, step: int, folder: Path) -> Path:
+    """The run's checkpoint of ``step`` linked as ``folder/models/<run name>``, so runs of
+    one variant get names of their own in the evaluation."""
+    stem = run / "checkpoints" / f"step_{step:06d}"
+    if not stem.with_suffix(".json").exists():
+        sys.exit(f"{stem}.json: no checkpoint of step {step} (train with --keep-checkpoints)")
+    link = folder / "models" / run.name
+    link.parent.mkdir(parents=True, exist_ok=True)
+    for suffix in (".json", ".safetensors"):
+        target = link.with_suffix(suffix)
+        if not target.exists():
+            target.symlink_to(stem.with_suffix(suffix).resolve())
+    return link
+
+
 def score_step(benchmark: Path, runs: list[Path], step: int, out: Path, cli: str) -> dict:
-    stems = [run / "checkpoints" / f"step_{step:06d}" for run in runs]
-    for stem in stems:
-        if not stem.with_suffix(".json").exists():
-            sys.exit(f"{stem}.json: no checkpoint of step {step} (train with --keep-checkpoints)")
     folder = out / f"step_{step:06d}"
+    stems = [_named(run, step, folder) for run in runs]
     if not (folder / "metrics.json").exists():
         subprocess.run([cli, "eval", "correspondence", "--benchmark", str(benchmark),
-                        "--models", *map(str, stems), "--reference", _label(runs[0], stems[0]),
+                        "--models", *map(str, stems), "--reference", _label(stems[0]),
                         "--out", str(folder)], check=True)
     metrics = json.loads((folder / "metrics.json").read_text())
-    names = {_label(run, stem): run.name for run, stem in zip(runs, stems, strict=True)}
+    names = {_label(stem): run.name for run, stem in zip(runs, stems, strict=True)}
     row: dict = {}
     for kind in KINDS:
         for label, m in metrics.get(kind, {}).items():
