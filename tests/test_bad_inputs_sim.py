@@ -86,7 +86,10 @@ def _generate_until(out: Path, stop) -> subprocess.CompletedProcess:
     process = subprocess.Popen(
         [sys.executable, "-m", "cadon_viz.cli", "generate", "--out", str(out), "--preset",
          "cans-books", "--width", "160", "--height", "120"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        # as a shell starts it: an ignored SIGINT would be inherited (a library loaded by an
+        # earlier test of the session may leave it ignored in this process)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 120
 
     def scenes_begun() -> int:
