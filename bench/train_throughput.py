@@ -16,6 +16,7 @@ is needed. The last stdout line is JSON.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import multiprocessing as mp
 import os
@@ -30,10 +31,9 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from cadon_viz.data import Dataset  # noqa: E402
-from cadon_viz.model.loss import total_loss  # noqa: E402
 from cadon_viz.model.network import DenseObjectNet, NetworkConfig  # noqa: E402
 from cadon_viz.train.config import TrainConfig  # noqa: E402
-from cadon_viz.train.loop import make_optimizer  # noqa: E402
+from cadon_viz.train.loop import make_optimizer, train_step  # noqa: E402
 from cadon_viz.train.variants import VariantContext, make_variant, step_random  # noqa: E402
 from tests.don_scenes import write_textured_dataset  # noqa: E402
 
@@ -54,13 +54,10 @@ def _steps_per_second(root: str, threads: int, steps: int, args: dict,
 
     def step(i: int) -> None:
         batch = sampler.sample(i, step_random(0, i, 0, device))
-        images = batch.images
         if channels_last:
-            images = images.contiguous(memory_format=torch.channels_last)
-        loss, _ = total_loss(network(images), batch.terms, config.margin)
-        optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        optimizer.step()
+            batch = dataclasses.replace(
+                batch, images=batch.images.contiguous(memory_format=torch.channels_last))
+        train_step(network, optimizer, batch, config.margin)
         schedule.step()
 
     for i in range(2):

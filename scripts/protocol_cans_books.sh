@@ -64,7 +64,7 @@ $V/python scripts/seed_table.py "$RESULTS/correspondence" results/cb_seed1/corre
 
 # quality against steps: DON and DON+Soft to 2,000 steps, every 250-step checkpoint kept and
 # scored on the same pairs (docs/results/cans-books/curve.md)
-curve="$recipe --seed $SEED --iterations 2000 --keep-checkpoints 8"
+curve="$recipe --seed $SEED --iterations 2000 --keep-checkpoints 8"  # the later --iterations wins
 (common="$curve"; train don ../cb_curve/don) &
 (common="$curve"; train don-soft ../cb_curve/don-soft) &
 wait
@@ -84,6 +84,10 @@ for seed in 0 1 2; do
     --runs "runs/cb_d16_seed$seed/don-d16" "runs/cb_d16_seed$seed/don-soft-d16" \
     --steps 1000 --out "results/cb_d16_seed$seed"
 done
+# seed 0 against steps beside D = 5 (d16.md's curve table)
+$V/python scripts/steps_curve.py --benchmark "$RESULTS/keypoints.json" \
+  --runs runs/cb_d16_seed0/don-d16 runs/cb_d16_seed0/don-soft-d16 runs/cb_curve/don \
+  runs/cb_curve/don-soft --steps 250 500 1000 --out "$RESULTS/d16"
 $V/python scripts/seed_table.py results/cb_d16_seed{0,1,2}/step_001000 \
   > docs/results/cans-books/d16_seeds.md
 $V/python scripts/descriptor_spread.py "$DATA" --models runs/cb_curve/don/checkpoints/step_001000 \

@@ -20,17 +20,14 @@ import subprocess
 import sys
 from pathlib import Path
 
+from cadon_viz.eval.commands import model_name
+
 KINDS = ("single_object", "multi_object", "single_object_cross_instance")
-
-
-def _variant(stem: Path) -> str:
-    return json.loads(stem.with_suffix(".json").read_text())["variant"]
 
 
 def _label(stem: Path) -> str:
     """The method name ``cadon-viz eval correspondence`` gives a checkpoint stem."""
-    variant = _variant(stem)
-    return f"{variant}:{stem.name}" if variant not in stem.name else stem.name
+    return model_name(stem, json.loads(stem.with_suffix(".json").read_text()))
 
 
 def _named(run: Path, step: int, folder: Path) -> Path:

@@ -15,7 +15,8 @@ def _record(out: Path) -> None:
     atomic_write_text(out / "command.txt", invocation() + "\n")
 
 
-def _model_name(path: Path, meta: dict) -> str:
+def model_name(path: Path, meta: dict) -> str:
+    """The method name a model gets in the evaluation tables: its variant and file stem."""
     variant = meta.get("variant")
     stem = path.name if path.is_dir() else path.stem
     return f"{variant}:{stem}" if variant and variant not in stem else stem
@@ -77,7 +78,7 @@ def correspondence(
     methods = {}
     for path in models:
         model = DescriptorModel.load(path)
-        methods[_model_name(path, model.meta)] = model
+        methods[model_name(path, model.meta)] = model
     if daisy:
         methods["DAISY"] = Daisy()
     if not methods:
@@ -226,7 +227,7 @@ def tsne(
     loaded = [(p, DescriptorModel.load(p)) for p in models]
     panels = []
     for path, model in loaded:
-        name = _model_name(path, model.meta)
+        name = model_name(path, model.meta)
         sample = sample_pixels(ds, model, n_images, n_pixels, seed)
         xy = embed(sample.descriptors, seed)
         panels.append((name, xy, sample))
@@ -317,7 +318,7 @@ def ship(
     writable_dir(out.parent, "--out")
     figures, command = {}, None
     if metrics is not None:
-        figures, command = figures_of(metrics, _model_name(run, meta))
+        figures, command = figures_of(metrics, model_name(run, meta))
     resolution = None
     try:
         _, width, height = Dataset.open(meta["data"]).scenes[0].camera
