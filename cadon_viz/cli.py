@@ -35,6 +35,7 @@ COMMANDS: dict[str, Any] = {
         "correspondence": "cadon_viz.eval.commands:correspondence",
         "classify": "cadon_viz.eval.commands:classify",
         "tsne": "cadon_viz.eval.commands:tsne",
+        "landing": "cadon_viz.eval.commands:landing",
     },
     "train": "cadon_viz.train.commands:train",
     "report": "cadon_viz.eval.commands:report",

@@ -24,7 +24,10 @@ def test_ship_writes_fp16_weights_and_a_card(tmp_path):
         progress=False)
     metrics = tmp_path / "eval" / "metrics.json"
     metrics.parent.mkdir()
-    metrics.write_text(json.dumps({"multi_object": {"don:run": {"median": 0.1, "pairs": 9}}}))
+    diff = {"under_0.05": {"difference": 0.02, "low": 0.01, "high": 0.03}}
+    metrics.write_text(json.dumps({
+        "multi_object": {"don:run": {"median": 0.1, "pairs": 9, "ci95": {"median": [0, 1]}}},
+        "paired": {"multi_object": {"don:run - don": diff, "other - don": diff}}}))
     (metrics.parent / "command.txt").write_text("cadon-viz eval correspondence --x\n")
     out = tmp_path / "ckpt" / "don_test"
     with pytest.raises(SystemExit) as e:
@@ -34,6 +37,8 @@ def test_ship_writes_fp16_weights_and_a_card(tmp_path):
     card = shipped.meta["card"]
     assert card["dtype"] == "float16" and card["iterations"] == 2 and card["variant"] == "don"
     assert card["resolution"] == [48, 36] and card["metrics"]["multi_object"]["pairs"] == 9
+    assert card["metrics"]["multi_object"]["ci95"]["median"] == [0, 1]
+    assert card["metrics"]["paired"] == {"multi_object": {"don:run - don": diff}}
     assert card["metrics_command"] == "cadon-viz eval correspondence --x"
     from safetensors.torch import load_file
 

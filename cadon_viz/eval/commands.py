@@ -1,4 +1,4 @@
-"""``cadon-viz eval correspondence | classify | tsne`` and ``cadon-viz benchmark``."""
+"""``cadon-viz eval correspondence | classify | tsne | landing`` and ``cadon-viz benchmark``."""
 
 from __future__ import annotations
 
@@ -236,6 +236,76 @@ def tsne(
     if panels:
         print(f"wrote {plot_tsne(panels, out / 'tsne_all.png')}")
         _record(out)
+    return 0
+
+
+def landing(
+    dataset: tyro.conf.Positional[Path],
+    models: tuple[Path, ...] = (),
+    daisy: bool = False,
+    out: Path = Path("results/landing"),
+    frames_per_scene: int = 4,
+    clicks_per_frame: int = 10,
+    reference: str = "don",
+    seed: int = 0,
+) -> int:
+    """Where a click lands: the object under each best match in the clutter scenes.
+
+    Clicks are seeded object pixels of the held-out single-object frames. Each is matched into
+    every clutter frame that shows its category, and the ground-truth mask under the match
+    says whether it landed on the clicked instance, another instance of its category, another
+    category, a distractor or the background (truth used to report only).
+
+    Args:
+        dataset: Dataset with held-out single-object sequences and multi-object scenes.
+        models: Trained runs or checkpoints.
+        daisy: Add the DAISY baseline (scikit-image).
+        out: Folder for landing.md, landing.json and landing.png.
+        frames_per_scene: Frames taken from each source sequence and clutter scene.
+        clicks_per_frame: Clicks drawn on each source frame's object.
+        reference: Model name the paired differences of the category rate are taken against.
+        seed: Seed of the clicks and of the bootstrap.
+    """
+    import json
+
+    from tqdm import tqdm
+
+    from cadon_viz.data import Dataset
+    from cadon_viz.data.layout import atomic_write_text
+    from cadon_viz.errors import UserError, writable_dir
+    from cadon_viz.eval.daisy import Daisy
+    from cadon_viz.eval.landing import landing as land
+    from cadon_viz.eval.landing import markdown_table, paired_table, plot_landing, sample_clicks
+    from cadon_viz.model.infer import DescriptorModel
+
+    writable_dir(out)
+    ds = Dataset.open(dataset)
+    methods = {}
+    for path in models:
+        model = DescriptorModel.load(path)
+        methods[model_name(path, model.meta)] = model
+    if daisy:
+        methods["DAISY"] = Daisy()
+    if not methods:
+        print("ERROR nothing to evaluate: pass --models and/or --daisy")
+        return 1
+    try:
+        clicks, targets, frames = sample_clicks(ds, frames_per_scene, clicks_per_frame, seed)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    results = [land(method.describe, name, clicks, targets, frames,
+                    progress=lambda xs, n=name: tqdm(xs, desc=n, unit="frame"))
+               for name, method in methods.items()]
+    summaries = {r.model: r.summary(seed) for r in results}
+    paired = paired_table(results, reference, seed)
+    table = markdown_table(summaries, paired)
+    atomic_write_text(out / "landing.md", table + "\n")
+    atomic_write_text(out / "landing.json",
+                      json.dumps({"models": summaries, "paired": paired}, indent=1) + "\n")
+    plot_landing(summaries, out / "landing.png")
+    _record(out)
+    print(table)
+    print(f"wrote {out / 'landing.md'}, landing.json and landing.png")
     return 0
 
 

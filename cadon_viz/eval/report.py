@@ -83,9 +83,11 @@ def build_report(results: Path, out: Path, title: str = "cadon-viz results") -> 
     """Writes ``out`` (report.md) from every results folder under ``results``.
 
     Folders are recognised by content: ``metrics.json`` + ``cdf.png`` (correspondence),
-    ``graph.npz`` (the similarity graph's diagnostics), ``table.md`` (classification),
-    ``tsne_all.png`` (TSNE). ``results/notes.md``, if present,
-    is included first (setting, scale, discussion).
+    ``seeds.md`` (spread over training seeds, ``scripts/seed_table.py --out``),
+    ``landing.md`` (where clicks land, ``cadon-viz eval landing``), ``graph.npz`` (the
+    similarity graph's diagnostics), ``table.md`` (classification), ``tsne_all.png``
+    (TSNE). ``results/notes.md``, if present, is included first (setting, scale,
+    discussion).
     """
     out_dir = out.parent
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -99,6 +101,17 @@ def build_report(results: Path, out: Path, title: str = "cadon-viz results") -> 
         tag = "_".join(folder.relative_to(results).parts) or "results"
         if (folder / "metrics.json").is_file() and (folder / "cdf.png").is_file():
             lines += [f"## Correspondence: {tag}", "", *_correspondence(folder, out_dir, tag)]
+            found += 1
+        if (folder / "seeds.md").is_file():
+            lines += [f"## Over training seeds: {tag}", "", f"```bash\n{_command(folder)}\n```",
+                      "", (folder / "seeds.md").read_text().strip(), ""]
+            found += 1
+        if (folder / "landing.md").is_file():
+            lines += [f"## Where clicks land: {tag}", "", f"```bash\n{_command(folder)}\n```",
+                      ""]
+            if (folder / "landing.png").is_file():
+                lines += [_figure(folder / "landing.png", out_dir, f"{tag}_landing.png"), ""]
+            lines += [(folder / "landing.md").read_text().strip(), ""]
             found += 1
         if (folder / "graph.npz").is_file():
             lines += [f"## Similarity graph: {tag}", "", *_graph(folder / "graph.npz")]

@@ -31,8 +31,9 @@ def refuse_same_stem(run: Path, out: Path) -> None:
 
 
 def figures_of(metrics: Path, name: str) -> tuple[dict[str, Any], str | None]:
-    """One model's figures in a ``cadon-viz eval correspondence`` metrics.json, and the
-    command recorded beside it (``command.txt``), if any.
+    """One model's figures in a ``cadon-viz eval correspondence`` metrics.json (with their
+    intervals, and under ``paired`` its differences to the reference on the same pairs), and
+    the command recorded beside it (``command.txt``), if any.
 
     Raises:
         UserError: naming the file when it is missing, not JSON of the expected shape, or
@@ -52,6 +53,10 @@ def figures_of(metrics: Path, name: str) -> tuple[dict[str, Any], str | None]:
         raise UserError(f"{where}: expected {{target kind: {{model: figures}}}} as written "
                         f"by `cadon-viz eval correspondence`")
     figures = {kind: per[name] for kind, per in data.items() if name in per}
+    paired = {kind: {label: d for label, d in table.items() if label.startswith(f"{name} - ")}
+              for kind, table in data.get("paired", {}).items() if isinstance(table, dict)}
+    if any(paired.values()):
+        figures["paired"] = {kind: rows for kind, rows in paired.items() if rows}
     if not figures:
         raise UserError(f"{where}: no figures for model {name!r} (has "
                         f"{sorted({k for per in data.values() for k in per})})")

@@ -1,0 +1,284 @@
+"""Where a click lands: what lies under the best match of a click in cluttered scenes.
+
+A user clicks an object in one image and looks at where its best match lands in a
+cluttered scene. :func:`landing` scores that for many clicks at once. Each click is a
+seeded object pixel of a held-out single-object frame. It is matched, over the whole
+image, into every clutter frame that shows an object of the clicked category. The
+ground-truth instance mask under each match sorts it into one of :data:`OUTCOMES`. The
+truth is used to report only, never to train.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from cadon_viz.data.scene import Dataset, Frame, ObjectInfo, Scene
+from cadon_viz.model.infer import best_match, descriptor_at
+
+OUTCOMES = ("same_instance", "same_category", "other_category", "distractor", "background")
+"""Where a match can land: on the clicked instance, on another instance of its category, on
+an object of another category, on a distractor, or on no object."""
+
+
+def outcome(instance_id: int, objects: Mapping[int, ObjectInfo], clicked: ObjectInfo) -> str:
+    """The :data:`OUTCOMES` entry of a match that landed on ``instance_id``.
+
+    Args:
+        instance_id: Instance id under the match in the target's instance mask (0: none).
+        objects: The target scene's objects by instance id.
+        clicked: The object the click was on.
+    """
+    hit = objects.get(int(instance_id))
+    if hit is None:
+        return "background"
+    if hit.distractor or hit.category is None:
+        return "distractor"
+    if hit.category != clicked.category:
+        return "other_category"
+    same = hit.object is not None and hit.object == clicked.object
+    return "same_instance" if same else "same_category"
+
+
+def category_rate(hits: np.ndarray, totals: np.ndarray, n_boot: int = 2000,
+                  seed: int = 0) -> tuple[float, float, float]:
+    """Pooled rate ``sum(hits) / sum(totals)`` with a 95% bootstrap interval over clicks.
+
+    Each click contributes ``hits[i]`` of its ``totals[i]`` matches; clicks are resampled
+    whole, since the matches of one click are not independent.
+
+    Returns:
+        ``(rate, low, high)``; NaNs for no matches.
+    """
+    hits, totals = np.asarray(hits, np.float64), np.asarray(totals, np.float64)
+    if totals.sum() == 0:
+        return float("nan"), float("nan"), float("nan")
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, len(totals), (n_boot, len(totals)))
+    boot = hits[idx].sum(1) / np.maximum(totals[idx].sum(1), 1e-12)
+    return (float(hits.sum() / totals.sum()), float(np.percentile(boot, 2.5)),
+            float(np.percentile(boot, 97.5)))
+
+
+def paired_rate_difference(hits_a: np.ndarray, hits_b: np.ndarray, totals: np.ndarray,
+                           n_boot: int = 2000, seed: int = 0) -> dict[str, float]:
+    """Rate of ``a`` minus rate of ``b`` on the same clicks, with a 95% interval from
+    resampling the clicks (the same resamples for both)."""
+    a, b = np.asarray(hits_a, np.float64), np.asarray(hits_b, np.float64)
+    totals = np.asarray(totals, np.float64)
+    if totals.sum() == 0:
+        return {"difference": float("nan"), "low": float("nan"), "high": float("nan")}
+    idx = np.random.default_rng(seed).integers(0, len(totals), (n_boot, len(totals)))
+    boot = (a[idx].sum(1) - b[idx].sum(1)) / np.maximum(totals[idx].sum(1), 1e-12)
+    return {"difference": float((a.sum() - b.sum()) / totals.sum()),
+            "low": float(np.percentile(boot, 2.5)), "high": float(np.percentile(boot, 97.5))}
+
+
+@dataclass(frozen=True)
+class Click:
+    """One click: a pixel of a held-out single-object frame and the object under it."""
+
+    scene: str
+    frame: int
+    uv: tuple[int, int]
+    clicked: ObjectInfo
+
+
+@dataclass(frozen=True)
+class Target:
+    """One clutter frame: its instance mask, objects by instance id, and the categories of
+    the objects it shows."""
+
+    scene: str
+    frame: int
+    instance_mask: np.ndarray
+    objects: Mapping[int, ObjectInfo]
+    shows: frozenset[str]
+
+    @staticmethod
+    def of(scene: str, frame: int, instance_mask: np.ndarray,
+           objects: Mapping[int, ObjectInfo]) -> Target:
+        """A target, with the categories of the objects visible in ``instance_mask``."""
+        ids = set(np.unique(instance_mask).tolist())
+        shows = frozenset(o.category for i, o in objects.items()
+                          if i in ids and o.category and not o.distractor)
+        return Target(scene, frame, instance_mask, objects, shows)
+
+
+def _spread(frames: Sequence[Frame], most: int) -> list[Frame]:
+    if len(frames) <= most:
+        return list(frames)
+    keep = np.unique(np.linspace(0, len(frames) - 1, most).round().astype(int))
+    return [frames[i] for i in keep]
+
+
+def _main_object(scene: Scene) -> ObjectInfo | None:
+    objects = [o for o in scene.meta.objects if not o.distractor and o.category]
+    return objects[0] if len(objects) == 1 else None
+
+
+def sample_clicks(dataset: Dataset, frames_per_scene: int = 4, clicks_per_frame: int = 10,
+                  seed: int = 0) -> tuple[list[Click], list[Target], dict[tuple[str, int], Frame]]:
+    """Seeded clicks on held-out single-object frames and the clutter frames to match into.
+
+    Sources are the single-object test sequences (all single-object sequences when the
+    dataset has no test split) with one labelled object; clicks are drawn from the pixels
+    of that object's instance. Targets are the frames of the multi-object scenes.
+
+    Returns:
+        ``(clicks, targets, frames)``, ``frames`` by ``(scene, index)`` for describing.
+
+    Raises:
+        ValueError: when the dataset has no usable source or no clutter frame.
+    """
+    rng = np.random.default_rng(seed)
+    singles = [s for s in dataset.by_kind("single_object") if _main_object(s) is not None]
+    sources = [s for s in singles if s.meta.split == "test"] or singles
+    clutter = dataset.by_kind("multi_object")
+    if not sources or not clutter:
+        raise ValueError(f"{dataset.root}: needs single-object sequences with one labelled "
+                         f"object and multi-object scenes (has {len(sources)} and "
+                         f"{len(clutter)})")
+    clicks, frames = [], {}
+    for scene in sources:
+        obj = _main_object(scene)
+        for frame in _spread(scene.frames, frames_per_scene):
+            ids = frame.instance_mask()
+            rows, cols = np.nonzero(ids == obj.instance_id)
+            if rows.size == 0:
+                continue
+            frames[(scene.name, frame.index)] = frame
+            for k in rng.choice(rows.size, min(clicks_per_frame, rows.size), replace=False):
+                clicks.append(Click(scene.name, frame.index, (int(cols[k]), int(rows[k])), obj))
+    targets = []
+    for scene in clutter:
+        objects = {o.instance_id: o for o in scene.meta.objects}
+        for frame in _spread(scene.frames, frames_per_scene):
+            frames[(scene.name, frame.index)] = frame
+            targets.append(Target.of(scene.name, frame.index, frame.instance_mask(), objects))
+    return clicks, targets, frames
+
+
+@dataclass(frozen=True)
+class LandingResult:
+    """Where one model's matches landed.
+
+    Attributes:
+        model: The model's name.
+        outcomes: ``(clicks, targets)`` index into :data:`OUTCOMES`; -1 where the target
+            does not show the clicked category (not scored).
+    """
+
+    model: str
+    outcomes: np.ndarray
+
+    @property
+    def totals(self) -> np.ndarray:
+        """``(clicks,)`` scored matches of each click."""
+        return (self.outcomes >= 0).sum(1)
+
+    @property
+    def hits(self) -> np.ndarray:
+        """``(clicks,)`` matches of each click that landed on the clicked category."""
+        return ((self.outcomes == 0) | (self.outcomes == 1)).sum(1)
+
+    def summary(self, seed: int = 0) -> dict[str, object]:
+        """Share of each outcome, and the category rate (same instance or same category)
+        with its 95% interval over clicks."""
+        totals = self.totals
+        shares = {name: float((self.outcomes == i).sum() / max(totals.sum(), 1))
+                  for i, name in enumerate(OUTCOMES)}
+        rate, low, high = category_rate(self.hits, totals, seed=seed)
+        return {"matches": int(totals.sum()), "clicks": int((totals > 0).sum()),
+                "category": rate, "category_ci95": [low, high], **shares}
+
+
+def landing(describe: Callable[[np.ndarray], torch.Tensor], name: str, clicks: list[Click],
+            targets: list[Target], frames: Mapping[tuple[str, int], Frame],
+            progress: Callable[[Iterable], Iterable] = iter) -> LandingResult:
+    """Matches every click into every target of its category and sorts where it landed.
+
+    Args:
+        describe: ``uint8 (H, W, 3)`` image -> ``(1, D, H, W)`` descriptors.
+        name: The model's name.
+        clicks, targets, frames: As :func:`sample_clicks` returns them.
+        progress: Wraps the loop over source frames (e.g. a tqdm).
+    """
+    def desc(key):
+        return describe(frames[key].rgb())[0].float().cpu()
+
+    target_desc = [desc((t.scene, t.frame)) for t in targets]
+    out = np.full((len(clicks), len(targets)), -1, dtype=np.int8)
+    by_source: dict[tuple[str, int], list[int]] = {}
+    for i, c in enumerate(clicks):
+        by_source.setdefault((c.scene, c.frame), []).append(i)
+    for key in progress(list(by_source)):
+        source = desc(key)
+        for i in by_source[key]:
+            click = clicks[i]
+            query = descriptor_at(source, click.uv)
+            for j, target in enumerate(targets):
+                if click.clicked.category not in target.shows:
+                    continue
+                (u, v), _ = best_match(query, target_desc[j])
+                landed = outcome(target.instance_mask[v, u], target.objects, click.clicked)
+                out[i, j] = OUTCOMES.index(landed)
+    return LandingResult(name, out)
+
+
+def paired_table(results: Sequence[LandingResult], reference: str,
+                 seed: int = 0) -> dict[str, dict[str, float]]:
+    """``{"a - reference": difference}`` of the category rate for every other model."""
+    ref = next((r for r in results if r.model == reference), None)
+    if ref is None:
+        return {}
+    return {f"{r.model} - {reference}": paired_rate_difference(r.hits, ref.hits, ref.totals,
+                                                               seed=seed)
+            for r in results if r is not ref}
+
+
+def markdown_table(summaries: Mapping[str, Mapping[str, object]],
+                   paired: Mapping[str, Mapping[str, float]] | None = None) -> str:
+    """One row per model: category rate with its interval, then each outcome's share; then
+    the paired differences of the category rate, if any."""
+    head = ("| model | matches | on the clicked category [95%] | same instance | "
+            "other instance | other category | distractor | background |")
+    lines = [head, "|---|---|---|---|---|---|---|---|"]
+    for name, s in summaries.items():
+        low, high = s["category_ci95"]
+        lines.append(f"| {name} | {s['matches']} | {s['category']:.3f} [{low:.3f}, {high:.3f}]"
+                     + "".join(f" | {s[k]:.3f}" for k in OUTCOMES) + " |")
+    if paired:
+        lines += ["", "| on the clicked category, paired (same clicks) | difference [95%] |",
+                  "|---|---|"]
+        lines += [f"| {label} | {d['difference']:+.3f} [{d['low']:+.3f}, {d['high']:+.3f}] |"
+                  for label, d in paired.items()]
+    return "\n".join(lines)
+
+
+def plot_landing(summaries: Mapping[str, Mapping[str, object]], out) -> None:
+    """Stacked bars, one per model, of where its matches landed."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    colours = ("#1a9850", "#91cf60", "#d73027", "#fdae61", "#bdbdbd")
+    names = list(summaries)
+    fig, ax = plt.subplots(figsize=(7, 0.6 * len(names) + 1.4))
+    left = np.zeros(len(names))
+    for key, colour in zip(OUTCOMES, colours, strict=True):
+        share = np.array([float(summaries[n][key]) for n in names])
+        ax.barh(names, share, left=left, color=colour, label=key.replace("_", " "))
+        left += share
+    ax.set_xlim(0, 1)
+    ax.set_xlabel("share of best matches in clutter frames")
+    ax.invert_yaxis()
+    ax.legend(ncol=3, fontsize=8, loc="upper center",
+              bbox_to_anchor=(0.5, -0.25 - 0.1 / len(names)))
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
