@@ -138,3 +138,24 @@ def test_variants_plug_in_through_the_registry(dataset, tmp_path):
         run_training(dataset, tmp_path / "run2", "nope", config, progress=False)
     with pytest.raises(ValueError, match="registered twice"):
         register_variant("don")(_make)
+
+
+def test_resume_refuses_changed_loss_settings(dataset, tmp_path):
+    import dataclasses
+
+    from cadon_viz.model.checkpoint import CheckpointError
+    from cadon_viz.train.config import resume_conflicts
+
+    config = dataclasses.replace(FAST, iterations=2, checkpoint_every=1)
+    run_training(dataset, tmp_path / "run", "don", config, progress=False)
+    changed = dataclasses.replace(config, iterations=4, margin=0.7)
+    with pytest.raises(CheckpointError, match=r"margin: 0\.5 -> 0\.7"):
+        run_training(dataset, tmp_path / "run", "don", changed, progress=False)
+    soft = dataclasses.replace(config.class_aware, soft_warmup=100, soft_normalise="all")
+    saved = config.to_dict()
+    assert resume_conflicts(saved, dataclasses.replace(config, class_aware=soft).to_dict()) == [
+        "class_aware.soft_warmup: 0 -> 100", "class_aware.soft_normalise: 'hard' -> 'all'"]
+    longer = dataclasses.replace(config, iterations=9, keep_checkpoints=1).to_dict()
+    assert resume_conflicts(saved, longer) == []
+    del saved["class_aware"]  # an older run without the record is not compared
+    assert resume_conflicts(saved, dataclasses.replace(config, class_aware=soft).to_dict()) == []

@@ -101,3 +101,32 @@ def _jsonable(value: Any) -> Any:
 
 
 DEFAULT_CONFIG = TrainConfig()
+
+
+# what a resumed run must share with the run it continues: the loss and what it samples
+# (iterations, checkpointing, logging and the device may change)
+RESUME_KEYS = ("batch_size", "margin", "seed", "height", "width", "lr", "lr_decay",
+               "lr_decay_every", "weight_decay", "class_aware.soft_weight",
+               "class_aware.soft_warmup", "class_aware.soft_normalise",
+               "class_aware.separate_negatives")
+
+
+def resume_conflicts(saved: dict[str, Any], current: dict[str, Any]) -> list[str]:
+    """``"key: saved -> current"`` for each :data:`RESUME_KEYS` setting that differs.
+
+    Both are :meth:`TrainConfig.to_dict` forms; a key the saved run does not record (an
+    older run) is not compared.
+    """
+    def get(d: dict[str, Any], dotted: str) -> tuple[bool, Any]:
+        for part in dotted.split("."):
+            if not isinstance(d, dict) or part not in d:
+                return False, None
+            d = d[part]
+        return True, d
+
+    out = []
+    for key in RESUME_KEYS:
+        (has_old, old), (_, new) = get(saved, key), get(current, key)
+        if has_old and old != new:
+            out.append(f"{key}: {old!r} -> {new!r}")
+    return out

@@ -31,7 +31,7 @@ from cadon_viz.model.checkpoint import (
 from cadon_viz.model.loss import total_loss
 from cadon_viz.model.network import DenseObjectNet
 from cadon_viz.train import distributed
-from cadon_viz.train.config import DEFAULT_CONFIG, TrainConfig
+from cadon_viz.train.config import DEFAULT_CONFIG, TrainConfig, resume_conflicts
 from cadon_viz.train.logging import TrainLogger
 from cadon_viz.train.variants import Batch, VariantContext, make_variant, step_random
 
@@ -112,6 +112,12 @@ def _resume(run_dir: Path, network, optimizer, schedule, config: TrainConfig) ->
                 f"{stem}.json: run was started with {key}={saved.get(key)!r}, not "
                 f"{getattr(config.network, key)!r}; choose another --out to start afresh"
             )
+    changed = resume_conflicts(meta.get("train", {}), config.to_dict())
+    if changed:
+        raise CheckpointError(
+            f"{stem}.json: the run was started with other training settings "
+            f"({'; '.join(changed)}); give the same ones to resume, or another --out to "
+            f"start afresh")
     network.load_state_dict(weights)
     optimizer.load_state_dict(opt_state)
     schedule.load_state_dict(meta["scheduler"])
