@@ -3,7 +3,8 @@
 Usage: ``.venv/bin/python scripts/screenshots.py [--data data/demo] [--out docs/images]``.
 Starts the embedded default (demo dataset + checkpoints/), opens each panel, makes a real click
 on the Match panel's source image, and writes quickstart_{scenes,match,tsne,graph}.png. Also
-prints how long the app took from start to a page that answers a click.
+prints how long the app took from start to a page that answers a click, and for each model and
+target what the click's best match landed on (the dataset's instance masks, to report only).
 """
 
 from __future__ import annotations
@@ -15,6 +16,26 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "tests"))
+
+
+def print_landing(data: Path, source, targets, results) -> None:
+    """For each match of the click: the target, the model and what it landed on."""
+    from cadon_viz.data import Dataset
+    from cadon_viz.eval.landing import outcome
+    from cadon_viz.viz.cache import frame_label
+
+    ds = Dataset.open(data)
+    src = ds.scene(source[0])
+    clicked = next(o for o in src.meta.objects if not o.distractor)
+    by_label = {frame_label(k): k for k in targets}
+    for res in results:
+        scene, index = by_label[res.target]
+        ids = ds.scene(scene).frame(index).instance_mask()
+        objects = {o.instance_id: o for o in ds.scene(scene).meta.objects}
+        hit = objects.get(int(ids[res.uv[1], res.uv[0]]))
+        print(f"click on {clicked.object} ({clicked.category}) -> {res.target}, {res.model}: "
+              f"{outcome(ids[res.uv[1], res.uv[0]], objects, clicked)}"
+              f" ({hit.object if hit else 'no object'})")
 
 
 def main() -> None:
@@ -67,6 +88,7 @@ def main() -> None:
             canvas_click(page, session, int(cols.mean()), int(rows.mean()))
             wait_text(page, "Click 1:", timeout=60_000)
             print(f"from start to a page that answers a click: {time.perf_counter() - t0:.1f} s")
+            print_landing(args.data, match.source, match.targets, match.last_results)
             time.sleep(1.5)
             page.screenshot(path=str(args.out / "quickstart_match.png"))
 
