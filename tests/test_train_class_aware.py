@@ -259,3 +259,21 @@ def test_a_graph_with_test_sequences_is_refused_for_training(spheres, tmp_path, 
     scenes = list(spheres.training_sequences())[:-1]  # one node is no training sequence now
     with pytest.raises(ValueError, match="not training sequences"):
         training_graph(scenes, SMALL.class_aware, graph, 0)
+
+
+def test_don_hard_on_a_given_graph_trains_its_projection_on_the_frame_features(spheres,
+                                                                               tmp_path):
+    """A loaded graph brings its frame features back (its own featuriser), so DON+Hard's
+    classes come from what a graph built in the run would give them, not from its five local
+    centroids per sequence; frames the graph was not built from fall back to the centroids."""
+    from cadon_viz.train.graph_setup import training_graph
+
+    scenes = list(spheres.training_sequences())
+    built = training_graph(scenes, SMALL.class_aware, None, 0, save_to=tmp_path / "g.npz")
+    plain = training_graph(scenes, SMALL.class_aware, tmp_path / "g.npz", 0)
+    assert plain.features is None  # DON+Soft needs none: nothing is featurised
+    loaded = training_graph(scenes, SMALL.class_aware, tmp_path / "g.npz", 0, features=True)
+    np.testing.assert_array_equal(loaded.features.features, built.features.features)
+    np.testing.assert_array_equal(loaded.features.sequence, built.features.sequence)
+    fewer = dataclasses.replace(SMALL.class_aware, max_frames=2)
+    assert training_graph(scenes, fewer, tmp_path / "g.npz", 0, features=True).features is None

@@ -228,13 +228,13 @@ class SoftSampler(DonSampler):
 # --------------------------------------------------------------------------- factories
 
 
-def _graph(context: VariantContext, scenes):
+def _graph(context: VariantContext, scenes, features: bool = False):
     from cadon_viz.train.graph_setup import training_graph
 
     out = getattr(context, "out", None)
     save_to = Path(out) / "graph.npz" if out is not None and context.rank == 0 else None
     return training_graph(scenes, context.config.class_aware, context.config.graph,
-                          context.config.seed, save_to)
+                          context.config.seed, save_to, features=features)
 
 
 def graph_classes(context: VariantContext, scenes) -> SequenceClasses:
@@ -242,7 +242,7 @@ def graph_classes(context: VariantContext, scenes) -> SequenceClasses:
     from cadon_viz.graph.classes import kmeans_classes
     from cadon_viz.graph.projection import train_projection
 
-    setup = _graph(context, scenes)
+    setup = _graph(context, scenes, features=True)
     graph, cfg = setup.graph, context.config.class_aware
     if setup.features is not None:
         features, sequence = setup.features.features, setup.features.sequence

@@ -137,16 +137,50 @@ def with_diagnostics(graph: SimilarityGraph) -> SimilarityGraph:
     return replace(graph, diagnostics=graph_diagnostics(graph))
 
 
+def _frame_features(graph: SimilarityGraph, scenes: list[Scene], config: ClassAwareConfig,
+                    seed: int, device: str):
+    """The per-frame features a loaded graph was built from, computed again with its own
+    featuriser; None (with a log line) when they cannot be, or cover other frames."""
+    from cadon_viz.errors import UserError
+    from cadon_viz.graph.features import FeaturiserConfig, featurise_sequences, make_featuriser
+
+    name = graph.featuriser
+    try:
+        featuriser = make_featuriser(name, FeaturiserConfig(
+            seed=seed, weights=config.featuriser_weights, device=device))
+        log.info("featurising %d sequences with %s (the loaded graph's featuriser)",
+                 len(scenes), name)
+        feats = featurise_sequences(scenes, featuriser, max_frames=config.max_frames)
+    except (UserError, ValueError, OSError, KeyError, TypeError) as e:
+        log.info("the loaded graph's frame features cannot be recomputed (%s): using its "
+                 "local centroids", e)
+        return None
+    order = [list(graph.names).index(n) for n in feats.names]
+    if not np.array_equal(np.asarray(order)[feats.sequence], graph.frame_sequence):
+        log.info("the loaded graph was built from other frames (--class-aware.max-frames "
+                 "%d here): using its local centroids", config.max_frames)
+        return None
+    return feats
+
+
 def training_graph(
     scenes: list[Scene], config: ClassAwareConfig, graph_path: Path | None, seed: int,
-    save_to: Path | None = None, device: str = "cpu",
+    save_to: Path | None = None, device: str = "cpu", features: bool = False,
 ) -> TrainingGraph:
-    """Loads ``graph_path``, or builds the graph of ``scenes`` (and saves it to ``save_to``)."""
+    """Loads ``graph_path``, or builds the graph of ``scenes`` (and saves it to ``save_to``).
+
+    With ``features``, a loaded graph comes with the per-frame features it was built from,
+    recomputed with its featuriser where that can be done (DON+Hard's projection net trains
+    on them, as it does on a graph the run builds itself).
+    """
     from cadon_viz.graph.similarity import SimilarityGraph, build_similarity_graph
 
     wanted = replace(config.graph, seed=seed)
     if graph_path is not None:  # the file's graph, walked with this run's settings
-        return _align(SimilarityGraph.load(graph_path), scenes, str(graph_path), wanted)
+        loaded = _align(SimilarityGraph.load(graph_path), scenes, str(graph_path), wanted)
+        feats = (_frame_features(loaded.graph, scenes, config, seed, device)
+                 if features and loaded.graph.featuriser else None)
+        return loaded if feats is None else replace(loaded, features=feats)
     from cadon_viz.graph.features import FeaturiserConfig, featurise_sequences, make_featuriser
 
     featuriser = make_featuriser(
