@@ -1,23 +1,32 @@
 #!/usr/bin/env bash
-# How checkpoints/ was made: the demo dataset, DON and DON+Soft trained on a CPU, their
-# benchmark on the demo's clutter scenes, and the fp16 checkpoints with model cards.
-# About 40 minutes on 2 cores.
+# How checkpoints/ was made: the demo dataset, DON and DON+Soft trained on a CPU with the
+# recipe of docs/results/report.md (ResNet-18 from random weights, 1,000 steps at lr 1e-3,
+# batch 1, D = 16), their benchmark on the demo's clutter scenes with intervals and the paired
+# difference, where clicks land, and the fp16 checkpoints with model cards. About 35 minutes
+# on 2 cores (the two trainings side by side).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 V=${VENV:-.venv}/bin
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
-common="--lr 1e-3 --network.backbone resnet18 --network.no-imagenet --checkpoint-every 100 \
-  --iterations 1000"
+recipe="--lr 1e-3 --network.backbone resnet18 --network.no-imagenet --no-progress \
+  --checkpoint-every 250 --iterations 1000 --network.descriptor-dim 16 --seed 0"
 
 $V/cadon-viz demo --no-serve                 # data/demo (generate, reconstruct, check)
-$V/cadon-viz train data/demo --variant don --out runs/demo/don $common
-$V/cadon-viz train data/demo --variant don-soft --out runs/demo/don-soft $common \
-  --class-aware.featuriser contrastive
+$V/cadon-viz train data/demo --variant don --out runs/demo/don-d16 $recipe &
+$V/cadon-viz train data/demo --variant don-soft --out runs/demo/don-soft-d16 $recipe &
+wait
 $V/cadon-viz benchmark data/demo --out results/demo/keypoints.json --frames-per-scene 4
 $V/cadon-viz eval correspondence --benchmark results/demo/keypoints.json \
-  --models runs/demo/don runs/demo/don-soft --daisy --out results/demo/correspondence
-$V/cadon-viz ship runs/demo/don --out checkpoints/don_demo \
-  --metrics results/demo/correspondence/metrics.json
-$V/cadon-viz ship runs/demo/don-soft --out checkpoints/don_soft_demo \
-  --metrics results/demo/correspondence/metrics.json
-cp runs/demo/don-soft/graph.npz checkpoints/graph_demo.npz
+  --models runs/demo/don-d16 runs/demo/don-soft-d16 --daisy --reference don-d16 \
+  --out results/demo/correspondence
+$V/cadon-viz eval landing data/demo --models runs/demo/don-d16 runs/demo/don-soft-d16 --daisy \
+  --reference don-d16 --out results/demo/landing
+how="trained on a CPU on the demo generator (cadon-viz generate --preset demo --seed 0, \
+160x120): resnet18 from random weights (no ImageNet here), D=16, 1,000 steps, lr 1e-3, batch 1, \
+seed 0, the recipe of docs/results/report.md. Made by scripts/ship_demo.sh."
+$V/cadon-viz ship runs/demo/don-d16 --out checkpoints/don_demo \
+  --metrics results/demo/correspondence/metrics.json --notes "Dense Object Nets (don) $how"
+$V/cadon-viz ship runs/demo/don-soft-d16 --out checkpoints/don_soft_demo \
+  --metrics results/demo/correspondence/metrics.json --notes "DON+Soft (don-soft) $how \
+Similarity graph from the shape-colour featuriser (shipped as graph_demo.npz)."
+cp runs/demo/don-soft-d16/graph.npz checkpoints/graph_demo.npz
