@@ -14,10 +14,10 @@ Example:
 from __future__ import annotations
 
 import functools
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, TypeVar
 
 import numpy as np
 
@@ -311,3 +311,15 @@ class Dataset:
 
     def __len__(self) -> int:
         return len(self.scenes)
+
+
+_T = TypeVar("_T")
+
+
+def evenly_spaced(items: Sequence[_T], most: int | None) -> list[_T]:
+    """At most ``most`` of ``items``, evenly spaced from the first to the last (all of them
+    when ``most`` is None or not smaller than their number)."""
+    if most is None or len(items) <= most:
+        return list(items)
+    keep = np.unique(np.linspace(0, len(items) - 1, most).round().astype(int))
+    return [items[i] for i in keep]

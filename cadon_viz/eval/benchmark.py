@@ -12,11 +12,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from cadon_viz.data import layout
 from cadon_viz.data.errors import DatasetError
-from cadon_viz.data.scene import Dataset, Scene
+from cadon_viz.data.scene import Dataset, Scene, evenly_spaced
 from cadon_viz.eval.keypoints import (
     OCCLUDED,
     VISIBLE,
@@ -51,13 +49,6 @@ def benchmark_scenes(dataset: Dataset) -> tuple[list[Scene], list[Scene]]:
     return (test or singles), multi
 
 
-def _spread(indices: list[int], most: int) -> list[int]:
-    if len(indices) <= most:
-        return indices
-    keep = np.unique(np.linspace(0, len(indices) - 1, most).round().astype(int))
-    return [indices[i] for i in keep]
-
-
 def build_benchmark(dataset: Dataset, frames_per_scene: int = 4) -> KeypointFile:
     """Keypoint file over evenly spread frames of the benchmark scenes."""
     queries, multi = benchmark_scenes(dataset)
@@ -76,7 +67,7 @@ def build_benchmark(dataset: Dataset, frames_per_scene: int = 4) -> KeypointFile
         labels = {int(k): v for k, v in (truth.get("instances") or {}).items()}
         frames = {int(k): v for k, v in (truth.get("frames") or {}).items()}
         _, width, height = scene.camera
-        for index in _spread(sorted(frames), frames_per_scene):
+        for index in evenly_spaced(sorted(frames), frames_per_scene):
             image_id = len(images) + 1
             images.append(ImageRecord(
                 image_id, scene.name, index,

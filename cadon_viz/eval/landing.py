@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from cadon_viz.data.scene import Dataset, Frame, ObjectInfo, Scene
+from cadon_viz.data.scene import Dataset, Frame, ObjectInfo, Scene, evenly_spaced
 from cadon_viz.model.infer import best_match, descriptor_at
 
 OUTCOMES = ("same_instance", "same_category", "other_category", "distractor", "background")
@@ -108,13 +108,6 @@ class Target:
         return Target(scene, frame, instance_mask, objects, shows)
 
 
-def _spread(frames: Sequence[Frame], most: int) -> list[Frame]:
-    if len(frames) <= most:
-        return list(frames)
-    keep = np.unique(np.linspace(0, len(frames) - 1, most).round().astype(int))
-    return [frames[i] for i in keep]
-
-
 def _main_object(scene: Scene) -> ObjectInfo | None:
     objects = [o for o in scene.meta.objects if not o.distractor and o.category]
     return objects[0] if len(objects) == 1 else None
@@ -145,7 +138,7 @@ def sample_clicks(dataset: Dataset, frames_per_scene: int = 4, clicks_per_frame:
     clicks, frames = [], {}
     for scene in sources:
         obj = _main_object(scene)
-        for frame in _spread(scene.frames, frames_per_scene):
+        for frame in evenly_spaced(scene.frames, frames_per_scene):
             ids = frame.instance_mask()
             rows, cols = np.nonzero(ids == obj.instance_id)
             if rows.size == 0:
@@ -156,7 +149,7 @@ def sample_clicks(dataset: Dataset, frames_per_scene: int = 4, clicks_per_frame:
     targets = []
     for scene in clutter:
         objects = {o.instance_id: o for o in scene.meta.objects}
-        for frame in _spread(scene.frames, frames_per_scene):
+        for frame in evenly_spaced(scene.frames, frames_per_scene):
             frames[(scene.name, frame.index)] = frame
             targets.append(Target.of(scene.name, frame.index, frame.instance_mask(), objects))
     return clicks, targets, frames

@@ -27,6 +27,7 @@ import numpy as np
 import torch
 
 from cadon_viz.data import Frame, Scene
+from cadon_viz.data.scene import evenly_spaced
 
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
@@ -294,13 +295,6 @@ def training_sequences(scenes: Sequence[Scene], include_test: bool = False) -> l
             and (include_test or s.meta.split != "test")]
 
 
-def _spread(frames: Sequence[Frame], most: int | None) -> list[Frame]:
-    if most is None or len(frames) <= most:
-        return list(frames)
-    keep = np.unique(np.linspace(0, len(frames) - 1, most).round().astype(int))
-    return [frames[i] for i in keep]
-
-
 def featurise_sequences(
     scenes: Sequence[Scene],
     featuriser: Featuriser,
@@ -322,7 +316,7 @@ def featurise_sequences(
     """
     if not scenes:
         raise ValueError("no training sequences (single_object scenes)")
-    per_scene = [_spread(s.frames, max_frames) for s in scenes]
+    per_scene = [evenly_spaced(s.frames, max_frames) for s in scenes]
     featuriser.fit(per_scene)
     todo = [(i, f) for i, frames in enumerate(per_scene) for f in frames]
     chunks = []

@@ -22,6 +22,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from cadon_viz.data import Frame
+from cadon_viz.data.scene import evenly_spaced
 from cadon_viz.graph.features import (
     Featuriser,
     FeaturiserConfig,
@@ -348,13 +349,6 @@ def train_contrastive(
     return encoder.eval(), losses
 
 
-def _spread(frames: Sequence[Frame], most: int) -> list[Frame]:
-    if len(frames) <= most:
-        return list(frames)
-    keep = np.unique(np.linspace(0, len(frames) - 1, most).round().astype(int))
-    return [frames[i] for i in keep]
-
-
 class ContrastiveFeaturiser(Featuriser):
     """A small CNN trained in :meth:`fit` by contrast between sequences (no ImageNet).
 
@@ -383,7 +377,7 @@ class ContrastiveFeaturiser(Featuriser):
 
     def fit(self, sequences: Sequence[Sequence[Frame]]) -> None:
         """Trains on the given sequences (at least two non-empty ones), from scratch."""
-        used = [_spread(s, self.config.frames_per_sequence) for s in sequences if len(s)]
+        used = [evenly_spaced(s, self.config.frames_per_sequence) for s in sequences if len(s)]
         if len(used) < 2:
             raise FeaturiserError("contrastive needs at least two non-empty sequences to fit")
         crops = [
