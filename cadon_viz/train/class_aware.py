@@ -237,13 +237,20 @@ def _graph(context: VariantContext, scenes, features: bool = False):
                           context.config.seed, save_to, features=features)
 
 
-def graph_classes(context: VariantContext, scenes) -> SequenceClasses:
-    """DON+Hard's classes: projection net on graph triplets, then K-means into K classes."""
+def hard_classes(setup, config, seed: int) -> np.ndarray:
+    """DON+Hard's class of each training sequence: a projection net trained on the graph's
+    triplets embeds the frame features (a loaded graph without them: its local centroids),
+    then K-means forms ``config.classes`` classes of the nodes.
+
+    Args:
+        setup: The run's :class:`~cadon_viz.train.graph_setup.TrainingGraph`.
+        config: The run's ``ClassAwareConfig``.
+        seed: Seed of the projection net and K-means.
+    """
     from cadon_viz.graph.classes import kmeans_classes
     from cadon_viz.graph.projection import train_projection
 
-    setup = _graph(context, scenes, features=True)
-    graph, cfg = setup.graph, context.config.class_aware
+    graph = setup.graph
     if setup.features is not None:
         features, sequence = setup.features.features, setup.features.sequence
     else:  # a loaded graph keeps its local centroids: one feature row per centroid
@@ -252,13 +259,19 @@ def graph_classes(context: VariantContext, scenes) -> SequenceClasses:
         valid = (np.arange(graph.local_centroids.shape[1])[None, :] < counts[:, None]).ravel()
         sequence = np.repeat(np.arange(len(graph.names)), graph.local_centroids.shape[1])
         features, sequence = features[valid], sequence[valid]
-    result = train_projection(features, graph, sequence, steps=cfg.projection_steps,
-                              seed=context.config.seed, own_positive=cfg.own_positive)
-    node_classes = kmeans_classes(result.node_embeddings, cfg.classes, seed=context.config.seed)
-    classes = node_classes[setup.node_of_scene]
+    result = train_projection(features, graph, sequence, steps=config.projection_steps,
+                              seed=seed, own_positive=config.own_positive)
+    node_classes = kmeans_classes(result.node_embeddings, config.classes, seed=seed)
+    return node_classes[setup.node_of_scene].astype(np.int64)
+
+
+def graph_classes(context: VariantContext, scenes) -> SequenceClasses:
+    """DON+Hard's classes (:func:`hard_classes`) on the run's graph."""
+    setup = _graph(context, scenes, features=True)
+    classes = hard_classes(setup, context.config.class_aware, context.config.seed)
     log.info("DON+Hard: %d classes over %d sequences: %s", len(set(classes.tolist())),
              len(scenes), np.bincount(classes).tolist())
-    return SequenceClasses(classes.astype(np.int64), "graph", graph)
+    return SequenceClasses(classes, "graph", setup.graph)
 
 
 def graph_negatives(context: VariantContext, scenes):
