@@ -67,10 +67,11 @@ $V/cadon-viz eval landing "$DATA" --models "${seed0[@]}" --daisy --reference don
 # the labelled benchmark (labelling/cb320, made with cadon-label; its dataset recreated here)
 $V/cadon-viz generate --out data/cb320 --preset cans-books --seed 0 --width 320 --height 240
 $V/cadon-viz eval correspondence --benchmark labelling/cb320/keypoints.json \
-  --models runs/cb/don-d16 runs/cb/don-soft-d16 runs/cb/don-soft-gt-d16 --reference don-d16 \
+  --models runs/cb/don-d16 runs/cb/don-soft-d16 runs/cb/don-gt-d16 runs/cb/don-soft-gt-d16 \
+  --reference don-d16 \
   --max-pairs 1000 --out "$OUT/labelled_cb320"
-$V/cadon-viz eval tsne "$DATA" --models runs/cb/don-d16 runs/cb/don-gt-d16 runs/cb/don-hard-d16 \
-  runs/cb/don-soft-d16 --out "$OUT/tsne"
+$V/cadon-viz eval tsne "$DATA" --models runs/cb/don-d16 runs/cb/don-gt-d16 runs/cb/don-soft-d16 \
+  runs/cb/don-soft-gt-d16 --out "$OUT/tsne"
 
 cp docs/results/cans-books/notes.md "$OUT/notes.md"
 $V/cadon-viz report --results "$OUT" --out docs/results/report.md --title "cans-books at CPU scale"

@@ -94,6 +94,20 @@ $V/python scripts/seed_table.py results/cb_d16_seed{0,1,2}/step_001000 \
 $V/python scripts/descriptor_spread.py "$DATA" --models runs/cb_curve/don/checkpoints/step_001000 \
   runs/cb_curve/don-soft/checkpoints/step_001000 runs/cb/don-d16 runs/cb/don-soft-d16 \
   > "$RESULTS/descriptor_spread.md"
+# backbone and resolution beside the recipe (DON, D = 16, seed 0): ResNet-34 at 160x120, paired
+# with part 1's ResNet-18 on the same pairs, and ResNet-18 at 320x240 on data/cb320's own
+# benchmark (other pairs: compared unpaired)
+d16="$recipe --seed 0 --network.descriptor-dim 16 --keep-checkpoints 8"
+($V/cadon-viz train "$DATA" --variant don --out runs/cb/don-r34-d16 $d16 \
+  --network.backbone resnet34) &
+($V/cadon-viz generate --out data/cb320 --preset cans-books --seed 0 --width 320 --height 240
+ $V/cadon-viz train data/cb320 --variant don --out runs/cb320/don-d16 $d16) &
+wait
+$V/python scripts/steps_curve.py --benchmark "$RESULTS/keypoints.json" \
+  --runs runs/cb/don-d16 runs/cb/don-r34-d16 --steps 250 500 750 1000 --out results/cb16/backbone
+$V/cadon-viz benchmark data/cb320 --out results/cb320/keypoints.json --frames-per-scene 4
+$V/python scripts/steps_curve.py --benchmark results/cb320/keypoints.json \
+  --runs runs/cb320/don-d16 --steps 250 500 --out results/cb320/curve
 cp "$RESULTS/curve/curve.md" docs/results/cans-books/curve.md
 cp "$RESULTS/curve/curve.png" docs/results/cans-books/curve.png
 cp docs/results/cans-books/d5/notes.md "$D5/notes.md"
