@@ -170,7 +170,9 @@ def test_sigkill_loses_nothing_shown_as_saved(tiny_sim, browser, tmp_path):
         d.button("Import simulation labels")
         d.wait_saved(before)
         d.wait_text("simulation")
+        before = d.saved_serial()
         d.edit("Accept object")
+        d.wait_saved(before)  # shown as saved before the page closes
         d.close()
     finally:
         again.stop()
