@@ -81,6 +81,7 @@ for seed in 1 2; do
 done
 cp "$OUT/seeds/seeds.json" docs/results/cans-books/seeds.json
 cp "$OUT/landing/landing.json" docs/results/cans-books/landing.json
+cp "$OUT/hard_partition.txt" docs/results/cans-books/hard_partition.txt
 cp "$OUT/labelled_cb320/metrics.json" docs/results/cans-books/metrics_labelled_cb320.json
 echo "protocol (the report) took $(( $(date +%s) - start )) s"
 [ "${SKIP_RECIPE:-0}" = 1 ] || scripts/recipe_cans_books.sh

@@ -101,10 +101,10 @@ d16="$recipe --seed 0 --network.descriptor-dim 16 --keep-checkpoints 8"
 ($V/cadon-viz train "$DATA" --variant don --out runs/cb/don-r34-d16 $d16 \
   --network.backbone resnet34) &
 ($V/cadon-viz generate --out data/cb320 --preset cans-books --seed 0 --width 320 --height 240
- $V/cadon-viz train data/cb320 --variant don --out runs/cb320/don-d16 $d16) &
+ $V/cadon-viz train data/cb320 --variant don --out runs/cb320/don-d16 $d16 --iterations 500) &
 wait
 $V/python scripts/steps_curve.py --benchmark "$RESULTS/keypoints.json" \
-  --runs runs/cb/don-d16 runs/cb/don-r34-d16 --steps 250 500 750 1000 --out results/cb16/backbone
+  --runs runs/cb/don-d16 runs/cb/don-r34-d16 --steps 500 1000 --out results/cb_backbone
 $V/cadon-viz benchmark data/cb320 --out results/cb320/keypoints.json --frames-per-scene 4
 $V/python scripts/steps_curve.py --benchmark results/cb320/keypoints.json \
   --runs runs/cb320/don-d16 --steps 250 500 --out results/cb320/curve
