@@ -22,6 +22,20 @@ def model_name(path: Path, meta: dict) -> str:
     return f"{variant}:{stem}" if variant and variant not in stem else stem
 
 
+def _methods(models: tuple[Path, ...], daisy: bool) -> dict:
+    """The models to evaluate by their table names, DAISY last if asked for."""
+    from cadon_viz.eval.daisy import Daisy
+    from cadon_viz.model.infer import DescriptorModel
+
+    methods: dict = {}
+    for path in models:
+        model = DescriptorModel.load(path)
+        methods[model_name(path, model.meta)] = model
+    if daisy:
+        methods["DAISY"] = Daisy()
+    return methods
+
+
 def correspondence(
     benchmark: Path,
     models: tuple[Path, ...] = (),
@@ -58,7 +72,6 @@ def correspondence(
     from cadon_viz.errors import writable_dir
     from cadon_viz.eval.consistency import check_against_dataset
     from cadon_viz.eval.correspondence import evaluate, plot_cdfs
-    from cadon_viz.eval.daisy import Daisy
     from cadon_viz.eval.intervals import (
         kind_metrics,
         paired_table,
@@ -67,7 +80,6 @@ def correspondence(
     )
     from cadon_viz.eval.keypoints import load_keypoints
     from cadon_viz.eval.pairs import evaluation_pairs, same_instance
-    from cadon_viz.model.infer import DescriptorModel
 
     # every check before the first pair is computed; a UserError is one ERROR line (cli)
     writable_dir(out)
@@ -75,12 +87,7 @@ def correspondence(
     root = dataset or _dataset_root(benchmark, content.dataset)
     ds = Dataset.open(root)
     check_against_dataset(content, ds, benchmark)
-    methods = {}
-    for path in models:
-        model = DescriptorModel.load(path)
-        methods[model_name(path, model.meta)] = model
-    if daisy:
-        methods["DAISY"] = Daisy()
+    methods = _methods(models, daisy)
     if not methods:
         print("ERROR nothing to evaluate: pass --models and/or --daisy")
         return 1
@@ -273,19 +280,12 @@ def landing(
     from cadon_viz.data import Dataset
     from cadon_viz.data.layout import atomic_write_text
     from cadon_viz.errors import UserError, writable_dir
-    from cadon_viz.eval.daisy import Daisy
     from cadon_viz.eval.landing import landing as land
     from cadon_viz.eval.landing import markdown_table, paired_table, plot_landing, sample_clicks
-    from cadon_viz.model.infer import DescriptorModel
 
     writable_dir(out)
     ds = Dataset.open(dataset)
-    methods = {}
-    for path in models:
-        model = DescriptorModel.load(path)
-        methods[model_name(path, model.meta)] = model
-    if daisy:
-        methods["DAISY"] = Daisy()
+    methods = _methods(models, daisy)
     if not methods:
         print("ERROR nothing to evaluate: pass --models and/or --daisy")
         return 1
