@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The paper-scale cans-books protocol on one GPU: ResNet-34, 640x480, 3,500 iterations at
-# lr 1e-4 (decay 0.9 every 250), DON and DON+Soft, one seed, then the keypoint benchmark and
-# the correspondence evaluation with intervals. Prints the time each stage took.
+# lr 1e-4 (decay 0.9 every 250), D = 16 (DIM), DON and DON+Soft, one seed, then the keypoint
+# benchmark and the correspondence evaluation with intervals. Prints the time each stage took.
 #
 #   scripts/gpu_protocol.sh                       # on a GPU machine (aimed at < 10 min)
 #   ITERATIONS=3 WIDTH=160 HEIGHT=120 BACKBONE=resnet18 scripts/gpu_protocol.sh   # CPU smoke
@@ -16,6 +16,7 @@ WIDTH=${WIDTH:-640}
 HEIGHT=${HEIGHT:-480}
 BACKBONE=${BACKBONE:-resnet34}
 BATCH=${BATCH:-4}
+DIM=${DIM:-16}  # descriptor size of the CPU recipe (docs/results/report.md)
 SEED=${SEED:-0}
 DATA=${DATA:-/tmp/cb_${WIDTH}x${HEIGHT}}
 RUNS=${RUNS:-runs/gpu/cb_${WIDTH}x${HEIGHT}}
@@ -41,7 +42,8 @@ stage generate "$V/cadon-viz" generate --out "$DATA" --preset cans-books --seed 
 device_arg=()
 [ -n "$DEVICE" ] && device_arg=(--device "$DEVICE")
 common=(--iterations "$ITERATIONS" --lr 1e-4 --batch-size "$BATCH" --seed "$SEED"
-  --network.backbone "$BACKBONE" --network.no-imagenet --no-progress
+  --network.backbone "$BACKBONE" --network.no-imagenet --network.descriptor-dim "$DIM"
+  --no-progress
   --checkpoint-every 500 "${device_arg[@]}")
 stage train-don "$V/cadon-viz" train "$DATA" --variant don --out "$RUNS/don" "${common[@]}"
 stage train-don-soft "$V/cadon-viz" train "$DATA" --variant don-soft --out "$RUNS/don-soft" \
