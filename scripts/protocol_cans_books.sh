@@ -7,7 +7,8 @@
 #
 # Part 1 (this script, about 3 hours on 2 idle cores): the chosen recipe (ResNet-18 from random
 # weights, 160x120, 1,000 steps at lr 1e-3, batch 1, D = 16), the five methods at three
-# training seeds (DON+Hard = DON+GT at seeds 1 and 2, see below), two trainings side by side; the keypoint benchmark; the correspondence
+# training seeds (DON+Hard = DON+GT at seeds 1 and 2, see below) and a fourth for three of
+# them, two trainings side by side; the keypoint benchmark; the correspondence
 # evaluation per seed (DAISY beside the seed-0 models); the seed table; where clicks land;
 # the labelled benchmark; TSNE; the report. Part 2 (scripts/recipe_cans_books.sh, about
 # 4 hours): the measurements the recipe was chosen from (D = 5: quality against steps, the
@@ -40,6 +41,10 @@ for seed in 0 1 2; do
   (train $seed don-soft; train $seed don-gt) &
   wait
 done
+# a fourth seed of DON, DON+Soft and DON+Soft+GT, whose spread over seeds 0-2 was widest
+(train 3 don; train 3 don-soft-gt) &
+train 3 don-soft &
+wait
 # DON+Hard: its classes are the categories' partition at every seed, so its sampler draws what
 # DON+GT's does (it only asks whether two sequences' classes differ); trained at seed 0, where
 # its weights are checked to be DON+GT's, and taken as DON+GT's at seeds 1 and 2
@@ -59,8 +64,12 @@ for seed in 1 2; do
   $V/cadon-viz eval correspondence --benchmark results/cb/keypoints.json --models "${these[@]}" \
     --reference don-d16 --out "$OUT/seed$seed/correspondence"
 done
+$V/cadon-viz eval correspondence --benchmark results/cb/keypoints.json --models \
+  runs/cb_seed3/don-d16 runs/cb_seed3/don-soft-d16 runs/cb_seed3/don-soft-gt-d16 \
+  --reference don-d16 --out "$OUT/seed3/correspondence"
 $V/python scripts/seed_table.py --out "$OUT/seeds" "$OUT/correspondence" \
-  "$OUT/seed1/correspondence" "$OUT/seed2/correspondence" > /dev/null
+  "$OUT/seed1/correspondence" "$OUT/seed2/correspondence" "$OUT/seed3/correspondence" \
+  > /dev/null
 # where a click on a held-out object lands in the clutter scenes (ground truth to report only)
 $V/cadon-viz eval landing "$DATA" --models "${seed0[@]}" --daisy --reference don-d16 \
   --out "$OUT/landing"
@@ -76,7 +85,7 @@ $V/cadon-viz eval tsne "$DATA" --models runs/cb/don-d16 runs/cb/don-gt-d16 runs/
 cp docs/results/cans-books/notes.md "$OUT/notes.md"
 $V/cadon-viz report --results "$OUT" --out docs/results/report.md --title "cans-books at CPU scale"
 cp "$OUT/correspondence/metrics.json" docs/results/cans-books/metrics.json
-for seed in 1 2; do
+for seed in 1 2 3; do
   cp "$OUT/seed$seed/correspondence/metrics.json" "docs/results/cans-books/metrics_seed$seed.json"
 done
 cp "$OUT/seeds/seeds.json" docs/results/cans-books/seeds.json
