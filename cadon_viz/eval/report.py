@@ -68,6 +68,16 @@ def _correspondence(folder: Path, out_dir: Path, tag: str) -> list[str]:
     return lines
 
 
+def _quoted(title: str, folder: Path, *body: str | Path) -> list[str]:
+    """A section: its title, the command recorded in ``folder``, then each body part (a
+    markdown file's text, or a line as it is)."""
+    lines = [f"## {title}", "", f"```bash\n{_command(folder)}\n```", ""]
+    for part in body:
+        text = part.read_text().strip() if isinstance(part, Path) else part
+        lines += [text, ""]
+    return lines
+
+
 def _graph(path: Path) -> list[str]:
     from cadon_viz.graph.diagnostics import markdown_rows
     from cadon_viz.graph.store import load_graph
@@ -103,26 +113,22 @@ def build_report(results: Path, out: Path, title: str = "cadon-viz results") -> 
             lines += [f"## Correspondence: {tag}", "", *_correspondence(folder, out_dir, tag)]
             found += 1
         if (folder / "seeds.md").is_file():
-            lines += [f"## Over training seeds: {tag}", "", f"```bash\n{_command(folder)}\n```",
-                      "", (folder / "seeds.md").read_text().strip(), ""]
+            lines += _quoted(f"Over training seeds: {tag}", folder, folder / "seeds.md")
             found += 1
         if (folder / "landing.md").is_file():
-            lines += [f"## Where clicks land: {tag}", "", f"```bash\n{_command(folder)}\n```",
-                      ""]
-            if (folder / "landing.png").is_file():
-                lines += [_figure(folder / "landing.png", out_dir, f"{tag}_landing.png"), ""]
-            lines += [(folder / "landing.md").read_text().strip(), ""]
+            figure = ([_figure(folder / "landing.png", out_dir, f"{tag}_landing.png")]
+                      if (folder / "landing.png").is_file() else [])
+            lines += _quoted(f"Where clicks land: {tag}", folder, *figure, folder / "landing.md")
             found += 1
         if (folder / "graph.npz").is_file():
             lines += [f"## Similarity graph: {tag}", "", *_graph(folder / "graph.npz")]
             found += 1
         if (folder / "table.md").is_file():
-            lines += [f"## Classification: {tag}", "", f"```bash\n{_command(folder)}\n```", "",
-                      (folder / "table.md").read_text().strip(), ""]
+            lines += _quoted(f"Classification: {tag}", folder, folder / "table.md")
             found += 1
         if (folder / "tsne_all.png").is_file():
-            lines += [f"## TSNE: {tag}", "", f"```bash\n{_command(folder)}\n```", "",
-                      _figure(folder / "tsne_all.png", out_dir, f"{tag}_tsne.png"), ""]
+            lines += _quoted(f"TSNE: {tag}", folder,
+                             _figure(folder / "tsne_all.png", out_dir, f"{tag}_tsne.png"))
             found += 1
     if not found:
         raise FileNotFoundError(f"{results}: no results folders (run the `cadon-viz eval` "

@@ -137,20 +137,26 @@ def with_diagnostics(graph: SimilarityGraph) -> SimilarityGraph:
     return replace(graph, diagnostics=graph_diagnostics(graph))
 
 
+def _featurise(name: str, scenes: list[Scene], config: ClassAwareConfig, seed: int,
+               device: str):
+    """The per-frame features of ``scenes`` by the featuriser ``name`` (the run's weights
+    file, seed and ``max_frames``)."""
+    from cadon_viz.graph.features import FeaturiserConfig, featurise_sequences, make_featuriser
+
+    featuriser = make_featuriser(
+        name, FeaturiserConfig(seed=seed, weights=config.featuriser_weights, device=device))
+    log.info("featurising %d sequences with %s", len(scenes), name)
+    return featurise_sequences(scenes, featuriser, max_frames=config.max_frames)
+
+
 def _frame_features(graph: SimilarityGraph, scenes: list[Scene], config: ClassAwareConfig,
                     seed: int, device: str):
     """The per-frame features a loaded graph was built from, computed again with its own
     featuriser; None (with a log line) when they cannot be, or cover other frames."""
     from cadon_viz.errors import UserError
-    from cadon_viz.graph.features import FeaturiserConfig, featurise_sequences, make_featuriser
 
-    name = graph.featuriser
     try:
-        featuriser = make_featuriser(name, FeaturiserConfig(
-            seed=seed, weights=config.featuriser_weights, device=device))
-        log.info("featurising %d sequences with %s (the loaded graph's featuriser)",
-                 len(scenes), name)
-        feats = featurise_sequences(scenes, featuriser, max_frames=config.max_frames)
+        feats = _featurise(graph.featuriser, scenes, config, seed, device)
     except (UserError, ValueError, OSError, KeyError, TypeError) as e:
         log.info("the loaded graph's frame features cannot be recomputed (%s): using its "
                  "local centroids", e)
@@ -181,12 +187,6 @@ def training_graph(
         feats = (_frame_features(loaded.graph, scenes, config, seed, device)
                  if features and loaded.graph.featuriser else None)
         return loaded if feats is None else replace(loaded, features=feats)
-    from cadon_viz.graph.features import FeaturiserConfig, featurise_sequences, make_featuriser
-
-    featuriser = make_featuriser(
-        config.featuriser,
-        FeaturiserConfig(seed=seed, weights=config.featuriser_weights, device=device),
-    )
     kept = None
     if save_to is not None and Path(save_to).is_file():
         try:  # a resumed run reuses the graph it built before, if built the same way
@@ -194,8 +194,7 @@ def training_graph(
         except ValueError:
             log.info("rebuilding %s: it is unreadable or does not cover the training "
                      "sequences", save_to)
-    log.info("featurising %d sequences with %s", len(scenes), config.featuriser)
-    feats = featurise_sequences(scenes, featuriser, max_frames=config.max_frames)
+    feats = _featurise(config.featuriser, scenes, config, seed, device)
     if kept is not None:
         g = kept.graph
         if (same_build(g.config, wanted) and g.featuriser == config.featuriser
