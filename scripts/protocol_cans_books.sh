@@ -5,12 +5,13 @@
 #   scripts/protocol_cans_books.sh                 # the report, then the recipe measurements
 #   SKIP_RECIPE=1 scripts/protocol_cans_books.sh   # the report only
 #
-# Part 1 (this script, about 3 hours on 2 idle cores): the chosen recipe (ResNet-18 from random
-# weights, 160x120, 1,000 steps at lr 1e-3, batch 1, D = 16), the five methods at three
-# training seeds (DON+Hard = DON+GT at seeds 1 and 2, see below) and a fourth for three of
-# them, two trainings side by side; the keypoint benchmark; the correspondence
-# evaluation per seed (DAISY beside the seed-0 models); the seed table; where clicks land;
-# the labelled benchmark; TSNE; the report. Part 2 (scripts/recipe_cans_books.sh, about
+# Part 1 (this script): the chosen recipe (ResNet-18 from random weights, 160x120, 1,000 steps
+# at lr 1e-3, batch 1, D = 16), the five methods at three training seeds (DON+Hard = DON+GT at
+# seeds 1 and 2, see below) and a fourth for three of them; the keypoint benchmark; the
+# correspondence evaluation per seed (DAISY beside the seed-0 models); the seed table; where
+# clicks land; the labelled benchmark; TSNE; the report. Trainings, then evaluations, run
+# LANES (2) at a time with one thread each, longest first; each job's output is
+# under $LOGS (runs/logs/protocol) and its time is printed as it ends. Part 2 (scripts/recipe_cans_books.sh, about
 # 4 hours): the measurements the recipe was chosen from (D = 5: quality against steps, the
 # ablation of the cross-sequence term, D = 16 against D = 5), summed up in the report's notes,
 # and the classification of the graph's inputs, which does not depend on the descriptors
@@ -21,69 +22,92 @@ cd "$(dirname "$0")/.."
 V=${VENV:-.venv}/bin
 DATA=${DATA:-/tmp/cb}
 OUT=${OUT:-results/cb16}
+LOGS=${LOGS:-runs/logs/protocol}
+LANES=${LANES:-2}
 start=$(date +%s)
-export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}  # two trainings side by side, one core each
+export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}  # LANES jobs side by side, one core each
+export V DATA OUT LOGS
+mkdir -p "$LOGS"
 
-$V/cadon-viz generate --out "$DATA" --preset cans-books --seed 0 --width 160 --height 120
+job() {  # job NAME COMMAND...: its stdout to $LOGS/NAME.log, stderr to NAME.err; its time
+  local t=$(date +%s)
+  if "${@:2}" > "$LOGS/$1.log" 2> "$LOGS/$1.err"; then
+    echo "$1: $(( $(date +%s) - t )) s"
+  else
+    echo "$1: FAILED after $(( $(date +%s) - t )) s (see $LOGS/$1.err)"; return 1
+  fi
+}
+pool() {  # pool LINE...: each line a command of the functions below, LANES at a time
+  printf '%s\0' "$@" | xargs -0 -P "$LANES" -I{} bash -c '{}'
+}
+export -f job
+
+job generate $V/cadon-viz generate --out "$DATA" --preset cans-books --seed 0 --width 160 \
+  --height 120
 # the graph the class-aware variants train with (shape-colour featuriser), with its
 # diagnostics against the ground truth (last line JSON); every seed uses it
-$V/cadon-viz graph "$DATA" --out "$OUT/graph/graph.npz" --max-frames 50 --seed 0 --quiet
+job graph $V/cadon-viz graph "$DATA" --out "$OUT/graph/graph.npz" --max-frames 50 --seed 0 --quiet
+job benchmark $V/cadon-viz benchmark "$DATA" --out results/cb/keypoints.json --frames-per-scene 4
+# the labelled benchmark's dataset (labelling/cb320 was made on it with cadon-label)
+job generate-cb320 $V/cadon-viz generate --out data/cb320 --preset cans-books --seed 0 \
+  --width 320 --height 240
 
-recipe="--lr 1e-3 --network.backbone resnet18 --network.no-imagenet --no-progress \
+export recipe="--lr 1e-3 --network.backbone resnet18 --network.no-imagenet --no-progress \
   --checkpoint-every 250 --keep-checkpoints 8 --iterations 1000 --network.descriptor-dim 16"
 runs() { [ "$1" = 0 ] && echo runs/cb || echo "runs/cb_seed$1"; }
 train() {  # train SEED VARIANT: runs/<seed folder>/<variant>-d16
-  $V/cadon-viz train "$DATA" --variant "$2" --out "$(runs "$1")/$2-d16" $recipe --seed "$1" \
-    --graph "$OUT/graph/graph.npz"
+  job "train-$2-seed$1" $V/cadon-viz train "$DATA" --variant "$2" --out "$(runs "$1")/$2-d16" \
+    $recipe --seed "$1" --graph "$OUT/graph/graph.npz"
 }
-for seed in 0 1 2; do
-  (train $seed don; train $seed don-soft-gt) &
-  (train $seed don-soft; train $seed don-gt) &
-  wait
-done
-# a fourth seed of DON, DON+Soft and DON+Soft+GT, whose spread over seeds 0-2 was widest
-(train 3 don; train 3 don-soft-gt) &
-train 3 don-soft &
-wait
-# DON+Hard: its classes are the categories' partition at every seed, so its sampler draws what
-# DON+GT's does (it only asks whether two sequences' classes differ); trained at seed 0, where
-# its weights are checked to be DON+GT's, and taken as DON+GT's at seeds 1 and 2
-train 0 don-hard
-$V/python scripts/hard_partition.py "$DATA" --graph "$OUT/graph/graph.npz" --seeds 0 1 2 \
-  --compare runs/cb/don-hard-d16 runs/cb/don-gt-d16 > "$OUT/hard_partition.txt"
+export -f runs train
+# DON, DON+Soft, DON+GT and DON+Soft+GT at seeds 0-2; a fourth seed of DON, DON+Soft and
+# DON+Soft+GT, whose spread over seeds 0-2 was widest. DON+Hard: its classes are the
+# categories' partition at every seed, so its sampler draws what DON+GT's does (it only asks
+# whether two sequences' classes differ); trained at seed 0, where its weights are checked to
+# be DON+GT's, and taken as DON+GT's at seeds 1 and 2. The triplet variants (three images a
+# step) go first.
+trainings=()
+for v in don-soft don-soft-gt; do for seed in 0 1 2 3; do trainings+=("train $seed $v"); done; done
+for seed in 0 1 2 3; do trainings+=("train $seed don"); done
+for seed in 0 1 2; do trainings+=("train $seed don-gt"); done
+trainings+=("train 0 don-hard")
+pool "${trainings[@]}"
+echo "trainings done after $(( $(date +%s) - start )) s"
 
-$V/cadon-viz benchmark "$DATA" --out results/cb/keypoints.json --frames-per-scene 4
 methods=(don don-soft don-gt don-soft-gt)
 models() { for m in "${methods[@]}"; do echo "$(runs "$1")/$m-d16"; done; }
-mapfile -t seed0 < <(models 0)
-seed0+=(runs/cb/don-hard-d16)
-$V/cadon-viz eval correspondence --benchmark results/cb/keypoints.json --models "${seed0[@]}" \
-  --daisy --reference don-d16 --out "$OUT/correspondence"
-for seed in 1 2; do
-  mapfile -t these < <(models $seed)
-  $V/cadon-viz eval correspondence --benchmark results/cb/keypoints.json --models "${these[@]}" \
-    --reference don-d16 --out "$OUT/seed$seed/correspondence"
-done
-$V/cadon-viz eval correspondence --benchmark results/cb/keypoints.json --models \
-  runs/cb_seed3/don-d16 runs/cb_seed3/don-soft-d16 runs/cb_seed3/don-soft-gt-d16 \
-  --reference don-d16 --out "$OUT/seed3/correspondence"
-$V/python scripts/seed_table.py --out "$OUT/seeds" "$OUT/correspondence" \
-  "$OUT/seed1/correspondence" "$OUT/seed2/correspondence" "$OUT/seed3/correspondence" \
-  > /dev/null
-# where a click on a held-out object lands in the clutter scenes (ground truth to report only)
-$V/cadon-viz eval landing "$DATA" --models "${seed0[@]}" --daisy --reference don-d16 \
-  --out "$OUT/landing"
-# the labelled benchmark (labelling/cb320, made with cadon-label; its dataset recreated here)
-$V/cadon-viz generate --out data/cb320 --preset cans-books --seed 0 --width 320 --height 240
-$V/cadon-viz eval correspondence --benchmark labelling/cb320/keypoints.json \
-  --models runs/cb/don-d16 runs/cb/don-soft-d16 runs/cb/don-gt-d16 runs/cb/don-soft-gt-d16 \
-  --reference don-d16 \
-  --max-pairs 1000 --out "$OUT/labelled_cb320"
-$V/cadon-viz eval tsne "$DATA" --models runs/cb/don-d16 runs/cb/don-gt-d16 runs/cb/don-soft-d16 \
-  runs/cb/don-soft-gt-d16 --out "$OUT/tsne"
+seed0="$(models 0 | tr '\n' ' ') runs/cb/don-hard-d16"
+seed3="runs/cb_seed3/don-d16 runs/cb_seed3/don-soft-d16 runs/cb_seed3/don-soft-gt-d16"
+correspondence() {  # correspondence NAME OUTDIR MODELS... [--daisy]
+  job "$1" $V/cadon-viz eval correspondence --benchmark results/cb/keypoints.json \
+    --reference don-d16 --out "$2" --models "${@:3}"
+}
+export -f correspondence
+evaluations=(
+  # the labelled benchmark (labelling/cb320, made with cadon-label), its dataset made above
+  "job labelled $V/cadon-viz eval correspondence --benchmark labelling/cb320/keypoints.json \
+    --models runs/cb/don-d16 runs/cb/don-soft-d16 runs/cb/don-gt-d16 runs/cb/don-soft-gt-d16 \
+    --reference don-d16 --max-pairs 1000 --out $OUT/labelled_cb320"
+  "correspondence correspondence-seed0 $OUT/correspondence $seed0 --daisy"
+  # where a click on a held-out object lands in the clutter scenes (ground truth to report only)
+  "job landing $V/cadon-viz eval landing $DATA --models $seed0 --daisy --reference don-d16 \
+    --out $OUT/landing"
+  "job tsne $V/cadon-viz eval tsne $DATA --models runs/cb/don-d16 runs/cb/don-gt-d16 \
+    runs/cb/don-soft-d16 runs/cb/don-soft-gt-d16 --out $OUT/tsne"
+  "correspondence correspondence-seed1 $OUT/seed1/correspondence $(models 1 | tr '\n' ' ')"
+  "correspondence correspondence-seed2 $OUT/seed2/correspondence $(models 2 | tr '\n' ' ')"
+  "correspondence correspondence-seed3 $OUT/seed3/correspondence $seed3"
+  "job hard-partition $V/python scripts/hard_partition.py $DATA --graph $OUT/graph/graph.npz \
+    --seeds 0 1 2 --compare runs/cb/don-hard-d16 runs/cb/don-gt-d16"
+)
+pool "${evaluations[@]}"
+cp "$LOGS/hard-partition.log" "$OUT/hard_partition.txt"
+job seed-table $V/python scripts/seed_table.py --out "$OUT/seeds" "$OUT/correspondence" \
+  "$OUT/seed1/correspondence" "$OUT/seed2/correspondence" "$OUT/seed3/correspondence"
 
 cp docs/results/cans-books/notes.md "$OUT/notes.md"
-$V/cadon-viz report --results "$OUT" --out docs/results/report.md --title "cans-books at CPU scale"
+job report $V/cadon-viz report --results "$OUT" --out docs/results/report.md \
+  --title "cans-books at CPU scale"
 cp "$OUT/correspondence/metrics.json" docs/results/cans-books/metrics.json
 for seed in 1 2 3; do
   cp "$OUT/seed$seed/correspondence/metrics.json" "docs/results/cans-books/metrics_seed$seed.json"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -122,16 +123,23 @@ def test_a_graph_parameter_given_to_train_reaches_the_graph(spheres, tmp_path, c
     assert graph.diagnostics is not None and "edge_precision" in graph.diagnostics
 
 
-def test_soft_gt_weight_is_one_exactly_across_categories(spheres):
+def test_soft_gt_negatives_are_always_another_category_with_weight_one(spheres):
     sampler = SoftSampler(context(spheres), ground_truth_negatives)
     category = {s.name: s.meta.objects[0].category for s in sampler.scenes}
-    weights = []
+    negatives = set()
     for step in range(20):
         batch = sampler.sample(step, step_random(1, step, 0, torch.device("cpu")))
         for (a, n), w in zip(batch.info["frames"], batch.info["negative_weight"], strict=True):
-            assert w == float(category[a] != category[n])
-            weights.append(w)
-    assert 0 < np.mean(weights) < 1
+            assert category[a] != category[n] and w == 1.0
+            negatives.add(n)
+    assert len(negatives) > 1  # drawn over the other category's sequences, not one of them
+
+
+def test_soft_gt_with_one_category_has_no_negative():
+    scenes = [SimpleNamespace(meta=SimpleNamespace(objects=[SimpleNamespace(category="can")]),
+                              path=f"s{i}") for i in range(3)]
+    draw = ground_truth_negatives(scenes)
+    assert draw(1, np.random.default_rng(0)) == (1, 0.0)
 
 
 @pytest.mark.parametrize("variant", ["don-hard", "don-gt", "don-soft", "don-soft-gt"])

@@ -14,8 +14,8 @@ terms between images of *different* sequences:
   c * L_nonmatch(A,N)`` with ``c`` the draw's weight: the confidence of the pair for a
   complement draw, or 1 when the negative was drawn in proportion to a power of the
   confidence (then the confidence enters through the draw, see ``graph/walks.py``).
-* ``don-soft-gt``: negatives drawn uniformly, ``c = 1`` when the ground-truth
-  categories differ and 0 when they agree.
+* ``don-soft-gt``: negatives drawn uniformly from the sequences of another ground-truth
+  category, ``c = 1``.
 """
 
 from __future__ import annotations
@@ -298,15 +298,20 @@ def graph_negatives(context: VariantContext, scenes):
 
 
 def ground_truth_negatives(scenes):
-    """DON+Soft+GT's negative draw: uniform over other sequences, c = categories differ."""
+    """DON+Soft+GT's negative draw: uniform over the sequences of another category, c = 1.
+
+    Every triplet's third image is then another category's, as the graph's draw makes it for
+    DON+Soft most of the time; a draw over all other sequences would put an image with no
+    loss term on it (c = 0, same category) into about half of the steps. With a single
+    category there is no negative: the anchor's own sequence with c = 0.
+    """
     classes = ground_truth_classes(scenes).classes
+    others = [np.flatnonzero(classes != c) for c in classes]
 
     def negative(scene: int, rng: np.random.Generator) -> tuple[int, float]:
-        if len(classes) < 2:
+        if len(others[scene]) == 0:
             return scene, 0.0
-        other = int(rng.integers(len(classes) - 1))
-        other += other >= scene
-        return other, float(classes[other] != classes[scene])
+        return int(others[scene][rng.integers(len(others[scene]))]), 1.0
 
     return negative
 
