@@ -39,7 +39,7 @@ COMMANDS: dict[str, Any] = {
     },
     "train": "cadon_viz.train.commands:train",
     "report": "cadon_viz.eval.commands:report",
-    "ship": "cadon_viz.eval.commands:ship",
+    "ship": "cadon_viz.model.commands:ship",
 }
 
 LABEL_COMMANDS: dict[str, Any] = {

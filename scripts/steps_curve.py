@@ -20,7 +20,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from cadon_viz.eval.commands import model_name
+from cadon_viz.model.checkpoint import model_name
 
 KINDS = ("single_object", "multi_object", "single_object_cross_instance")
 

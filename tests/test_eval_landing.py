@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 
 import numpy as np
@@ -63,21 +64,23 @@ def test_a_describer_that_copies_the_truth_lands_on_the_clicked_instance(tiny_si
     clicks, targets, frames = sample_clicks(ds, frames_per_scene=2, clicks_per_frame=3)
     assert clicks and targets
     names = sorted({o.object for s in ds.scenes for o in s.meta.objects if o.object})
-    owner = {}
+    owner = {}  # a frame's truth by its pixels (the describer sees only the image)
     for key, frame in frames.items():
         objects = {o.instance_id: o for o in ds.scene(key[0]).meta.objects}
-        owner[id(frame.rgb())] = (frame.instance_mask(), objects)
+        owner[hashlib.sha1(frame.rgb().tobytes()).hexdigest()] = (frame.instance_mask(), objects)
+    assert len(owner) == len(frames)  # no two frames share their pixels
     cache = {}
 
     def describe(rgb):
-        ids, objects = owner[id(rgb)]
+        digest = hashlib.sha1(rgb.tobytes()).hexdigest()
+        ids, objects = owner[digest]
         desc = np.zeros((len(names) + 1, *ids.shape), np.float32)
         desc[-1] = 1.0  # background
         for i, o in objects.items():
             if o.object in names and (ids == i).any():
                 desc[names.index(o.object), ids == i] = 1.0
                 desc[-1, ids == i] = 0.0
-        return cache.setdefault(id(rgb), torch.from_numpy(desc)[None])
+        return cache.setdefault(digest, torch.from_numpy(desc)[None])
 
     result = landing(describe, "truth", clicks, targets, frames)
     scored = result.outcomes[result.outcomes >= 0]

@@ -1,4 +1,5 @@
-"""``cadon-viz eval correspondence | classify | tsne | landing`` and ``cadon-viz benchmark``."""
+"""``cadon-viz eval correspondence | classify | tsne | landing``, ``cadon-viz benchmark`` and
+``cadon-viz report``."""
 
 from __future__ import annotations
 
@@ -15,16 +16,10 @@ def _record(out: Path) -> None:
     atomic_write_text(out / "command.txt", invocation() + "\n")
 
 
-def model_name(path: Path, meta: dict) -> str:
-    """The method name a model gets in the evaluation tables: its variant and file stem."""
-    variant = meta.get("variant")
-    stem = path.name if path.is_dir() else path.stem
-    return f"{variant}:{stem}" if variant and variant not in stem else stem
-
-
 def _methods(models: tuple[Path, ...], daisy: bool) -> dict:
     """The models to evaluate by their table names, DAISY last if asked for."""
     from cadon_viz.eval.daisy import Daisy
+    from cadon_viz.model.checkpoint import model_name
     from cadon_viz.model.infer import DescriptorModel
 
     methods: dict = {}
@@ -227,6 +222,7 @@ def tsne(
     from cadon_viz.data import Dataset
     from cadon_viz.errors import writable_dir
     from cadon_viz.eval.tsne import embed, plot_tsne, sample_pixels
+    from cadon_viz.model.checkpoint import model_name
     from cadon_viz.model.infer import DescriptorModel
 
     writable_dir(out)
@@ -358,45 +354,4 @@ def report(
         print(f"ERROR {e}")
         return 1
     print(f"wrote {path}")
-    return 0
-
-
-def ship(
-    run: tyro.conf.Positional[Path],
-    out: Path,
-    metrics: Path | None = None,
-    notes: str | None = None,
-) -> int:
-    """Writes a run as a small fp16 checkpoint with a model card (for checkpoints/).
-
-    Args:
-        run: Trained run folder (or checkpoint).
-        out: Output stem, e.g. checkpoints/don_demo (writes .safetensors and .json).
-        metrics: metrics.json of `cadon-viz eval correspondence` that evaluated this run; its
-            figures for this model and the command beside it go into the card.
-        notes: Free text for the card.
-    """
-    from cadon_viz.data import Dataset, DatasetError
-    from cadon_viz.errors import writable_dir
-    from cadon_viz.model.checkpoint import read_meta, resolve_model_path
-    from cadon_viz.model.ship import figures_of, refuse_same_stem
-    from cadon_viz.model.ship import ship as ship_run
-
-    # a UserError below is one ERROR line naming the file or option (cadon_viz.cli)
-    meta = read_meta(resolve_model_path(run))
-    refuse_same_stem(run, out)
-    writable_dir(out.parent, "--out")
-    figures, command = {}, None
-    if metrics is not None:
-        figures, command = figures_of(metrics, model_name(run, meta))
-    resolution = None
-    try:
-        _, width, height = Dataset.open(meta["data"]).scenes[0].camera
-        train = meta.get("train", {})
-        resolution = (train.get("width") or width, train.get("height") or height)
-    except (DatasetError, KeyError, OSError):
-        pass
-    path = ship_run(run, out, figures, command, notes, resolution)
-    size = sum(p.stat().st_size for p in path.parent.glob(path.stem + ".*"))
-    print(f"wrote {path} ({size / 1e6:.1f} MB with weights)")
     return 0

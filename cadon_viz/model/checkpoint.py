@@ -39,6 +39,13 @@ def stem_of(path: Path) -> Path:
     return path
 
 
+def model_name(path: Path, meta: dict) -> str:
+    """The method name a model gets in the evaluation tables: its variant and file stem."""
+    variant = meta.get("variant")
+    stem = path.name if path.is_dir() else path.stem
+    return f"{variant}:{stem}" if variant and variant not in stem else stem
+
+
 def _tensors_bytes(tensors: dict[str, torch.Tensor], step: int) -> bytes:
     clean = {k: v.detach().to("cpu").contiguous() for k, v in tensors.items()}
     return st_save(clean, metadata={"format": FORMAT, "step": str(step)})
