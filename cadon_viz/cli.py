@@ -13,6 +13,7 @@ status 1; Ctrl+C prints one line with status 130.
 from __future__ import annotations
 
 import importlib
+import os
 import shlex
 import sys
 from collections.abc import Callable, Sequence
@@ -80,6 +81,9 @@ def _run(table: dict[str, Any], prog: str, args: Sequence[str] | None) -> Any:
         )
     except UserError as e:
         _fail(str(e))
+    except BrokenPipeError:  # the reader of stdout went away (`cadon-viz --help | head`)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        sys.exit(141)  # as a shell reports a process ended by SIGPIPE
     except OSError as e:
         _fail(os_error_message(e))
     except KeyboardInterrupt:

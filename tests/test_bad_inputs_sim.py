@@ -156,3 +156,13 @@ def test_serve_refuses_a_port_in_use(capsys, tmp_path, taken_port):
     code, text = run_cli(capsys, "serve", tmp_path / "ds", "--port", taken_port)
     assert code == 1 and f"--port: {taken_port} is already in use" in error_line(text)
 
+
+
+def test_help_into_a_closed_pipe_is_quiet():
+    """``cadon-viz ship --help | head -1``: the reader leaves before the help is written."""
+    proc = subprocess.Popen([sys.executable, "-m", "cadon_viz.cli", "ship", "--help"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # before the interpreter has imported anything, so every write fails
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 141, err
+    assert "Traceback" not in err and "BrokenPipe" not in err, err
