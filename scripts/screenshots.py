@@ -21,12 +21,14 @@ sys.path.insert(0, str(REPO / "tests"))
 def print_landing(data: Path, source, targets, results) -> None:
     """For each match of the click: the target, the model and what it landed on."""
     from cadon_viz.data import Dataset
-    from cadon_viz.eval.landing import outcome
+    from cadon_viz.eval.landing import main_object, outcome
     from cadon_viz.viz.cache import frame_label
 
     ds = Dataset.open(data)
     src = ds.scene(source[0])
-    clicked = next(o for o in src.meta.objects if not o.distractor)
+    clicked = main_object(src)
+    if clicked is None:
+        raise SystemExit(f"{src.path}: the source frame needs one labelled object")
     by_label = {frame_label(k): k for k in targets}
     for res in results:
         scene, index = by_label[res.target]

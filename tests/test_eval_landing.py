@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -17,6 +18,7 @@ from cadon_viz.eval.landing import (
     LandingResult,
     category_rate,
     landing,
+    main_object,
     outcome,
     paired_rate_difference,
     sample_clicks,
@@ -25,6 +27,15 @@ from cadon_viz.eval.landing import (
 CAN = ObjectInfo(1, "can_00", "can")
 OBJECTS = {1: CAN, 2: ObjectInfo(2, "can_01", "can"), 3: ObjectInfo(3, "book_00", "book"),
            4: ObjectInfo(4, "ball", None, distractor=True)}
+
+
+def test_main_object_is_the_one_labelled_object_beside_distractors():
+    def scene(*objects):
+        return SimpleNamespace(meta=SimpleNamespace(objects=list(objects)))
+
+    assert main_object(scene(OBJECTS[4], CAN)) == CAN
+    assert main_object(scene(CAN, OBJECTS[3])) is None  # two labelled objects: not a source
+    assert main_object(scene(OBJECTS[4], ObjectInfo(5, "thing"))) is None  # no category
 
 
 @pytest.mark.parametrize(("instance", "expected"), [

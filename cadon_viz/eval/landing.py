@@ -108,7 +108,8 @@ class Target:
         return Target(scene, frame, instance_mask, objects, shows)
 
 
-def _main_object(scene: Scene) -> ObjectInfo | None:
+def main_object(scene: Scene) -> ObjectInfo | None:
+    """The one labelled, non-distractor object of a single-object sequence (None if not one)."""
     objects = [o for o in scene.meta.objects if not o.distractor and o.category]
     return objects[0] if len(objects) == 1 else None
 
@@ -128,7 +129,7 @@ def sample_clicks(dataset: Dataset, frames_per_scene: int = 4, clicks_per_frame:
         ValueError: when the dataset has no usable source or no clutter frame.
     """
     rng = np.random.default_rng(seed)
-    singles = [s for s in dataset.by_kind("single_object") if _main_object(s) is not None]
+    singles = [s for s in dataset.by_kind("single_object") if main_object(s) is not None]
     sources = [s for s in singles if s.meta.split == "test"] or singles
     clutter = dataset.by_kind("multi_object")
     if not sources or not clutter:
@@ -137,7 +138,7 @@ def sample_clicks(dataset: Dataset, frames_per_scene: int = 4, clicks_per_frame:
                          f"{len(clutter)})")
     clicks, frames = [], {}
     for scene in sources:
-        obj = _main_object(scene)
+        obj = main_object(scene)
         for frame in evenly_spaced(scene.frames, frames_per_scene):
             ids = frame.instance_mask()
             rows, cols = np.nonzero(ids == obj.instance_id)
