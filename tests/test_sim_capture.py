@@ -194,14 +194,15 @@ def test_killed_generate_resumes_to_the_same_result(tiny, tmp_path):
     proc.wait()
     partial = sum(len(layout.read_pose_data(p)) for p in out.rglob("pose_data.yaml"))
     assert partial < 8
-    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    # generous: the resumed run is seconds idle, minutes on a machine busy with trainings
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stdout + done.stderr
     assert _digest(out) == _digest(tiny)
     for name in ("scene.yaml", "processed/ground_truth/keypoints.yaml"):
         for scene in tiny.iterdir():
             assert (out / scene.name / name).read_bytes() == (scene / name).read_bytes()
     _poses_equal(out, tiny)
-    again = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    again = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert "3 scene(s) already complete" in again.stdout
 
 
