@@ -222,15 +222,11 @@ def tsne(
     from cadon_viz.data import Dataset
     from cadon_viz.errors import writable_dir
     from cadon_viz.eval.tsne import embed, plot_tsne, sample_pixels
-    from cadon_viz.model.checkpoint import model_name
-    from cadon_viz.model.infer import DescriptorModel
 
     writable_dir(out)
     ds = Dataset.open(dataset)
-    loaded = [(p, DescriptorModel.load(p)) for p in models]
     panels = []
-    for path, model in loaded:
-        name = model_name(path, model.meta)
+    for name, model in _methods(models, daisy=False).items():
         sample = sample_pixels(ds, model, n_images, n_pixels, seed)
         xy = embed(sample.descriptors, seed)
         panels.append((name, xy, sample))
