@@ -17,7 +17,7 @@ from __future__ import annotations
 import gc
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -175,17 +175,23 @@ class App:
         host: Interface to bind (localhost unless asked otherwise).
         port: TCP port.
         panels: Panel factories for every client instead of the default four panels.
+        allow_origins: Origins, besides the server's own, whose pages may connect
+            (``--allow-origin``; see :mod:`cadon_viz.web_origin`).
     """
 
     def __init__(self, ctx: AppContext, host: str = "127.0.0.1", port: int = 8080,
-                 panels: PanelFactories | None = None):
+                 panels: PanelFactories | None = None, allow_origins: Sequence[str] = ()):
         import viser
+
+        from cadon_viz.web_origin import OriginGuard
 
         self.ctx = ctx
         self.panel_factories = panels
         self._lock = threading.Lock()
         self._sessions: dict[int, ClientSession] = {}
-        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        # websockets from other sites' pages are refused (Origin check, HTTP 403)
+        self.server = OriginGuard(host, allow_origins).start(
+            lambda: viser.ViserServer(host=host, port=port, verbose=False))
         self.server.gui.configure_theme(control_width="large", dark_mode=False)
         self.server.scene.set_up_direction("+z")
         # In a software-rendered browser (no GPU) shadow maps, which draw every mesh
