@@ -128,12 +128,21 @@ def warp_pairs(
 def warp_correspondences(
     corr: Correspondences, M_a: torch.Tensor, M_b: torch.Tensor, height: int, width: int
 ) -> Correspondences:
-    """:func:`warp_pairs` on every set of pairs in ``corr``."""
+    """:func:`warp_pairs` on every set of pairs in ``corr`` (pasted weights follow theirs)."""
+    pasted, weight = corr.nonmatch_pasted, corr.pasted_weight
+    if pasted is not None:
+        uv_a = apply_affine(M_a[pasted.pair], pasted.uv_a)
+        uv_b = apply_affine(M_b[pasted.pair], pasted.uv_b)
+        keep = in_image(uv_a, height, width) & in_image(uv_b, height, width)
+        pasted = PixelPairs(uv_a[keep], uv_b[keep], pasted.pair[keep])
+        weight = None if weight is None else weight[keep]
     return Correspondences(
         warp_pairs(corr.matches, M_a, M_b, height, width),
         warp_pairs(corr.nonmatch_object, M_a, M_b, height, width),
         warp_pairs(corr.nonmatch_background, M_a, M_b, height, width),
         corr.num_pairs,
+        pasted,
+        weight,
     )
 
 

@@ -9,7 +9,9 @@ inputs live on (no per-pixel Python loops):
 * object non-matches: a match's pixel in A against a random pixel on B's
   object, at least ``min_nonmatch_px`` away from the true match;
 * background non-matches: a match's pixel in A against a random pixel of B's
-  background.
+  background;
+* pasted non-matches (synthetic clutter only): a match's pixel in A against a pixel of
+  an object pasted over B, with a weight per pair (see ``cadon_viz/train/clutter.py``).
 
 Pairs of images need enough camera motion to teach anything:
 :func:`valid_pair_matrix` says which frame pairs qualify.
@@ -89,19 +91,28 @@ class Correspondences:
         nonmatch_object: A pixel on the object in A against another point of B's object.
         nonmatch_background: A pixel on the object in A against B's background.
         num_pairs: Number of image pairs in the batch.
+        nonmatch_pasted: A pixel on the object in A against an object pasted over B
+            (synthetic clutter), or None.
+        pasted_weight: ``(len(nonmatch_pasted),)`` weight of each pasted non-match, or None.
     """
 
     matches: PixelPairs
     nonmatch_object: PixelPairs
     nonmatch_background: PixelPairs
     num_pairs: int
+    nonmatch_pasted: PixelPairs | None = None
+    pasted_weight: torch.Tensor | None = None
 
     def to(self, device: torch.device | str) -> Correspondences:
+        pasted = None if self.nonmatch_pasted is None else self.nonmatch_pasted.to(device)
+        weight = None if self.pasted_weight is None else self.pasted_weight.to(device)
         return Correspondences(
             self.matches.to(device),
             self.nonmatch_object.to(device),
             self.nonmatch_background.to(device),
             self.num_pairs,
+            pasted,
+            weight,
         )
 
 
@@ -228,10 +239,19 @@ def sample_correspondences(
     depth_a, mask_a, K_a, T_a, depth_b, mask_b, K_b, T_b,
     config: SamplingConfig = SamplingConfig(),
     generator: torch.Generator | None = None,
+    background_b: torch.Tensor | None = None,
+    pasted_b: torch.Tensor | None = None,
+    num_nonmatch_pasted: int = 0,
 ) -> Correspondences:
     """Matches, object non-matches and background non-matches for a batch of pairs.
 
     Arguments are as for :func:`find_matches`; all tensors on one device.
+
+    Args:
+        background_b: ``bool (P, H, W)`` where B's background non-matches are drawn
+            (None: everywhere off ``mask_b``).
+        pasted_b: ``bool (P, H, W)`` pixels of objects pasted over B; with it,
+            ``num_nonmatch_pasted`` non-matches per pair land there (``nonmatch_pasted``).
     """
     if depth_a.ndim != 3 or depth_a.shape != depth_b.shape:
         raise ValueError(
@@ -245,6 +265,12 @@ def sample_correspondences(
     obj = _nonmatches(
         uv_a, uv_b, keep, mask_b, config.num_nonmatch_object, config.min_nonmatch_px, generator
     )
-    bg = _nonmatches(uv_a, uv_b, keep, ~mask_b, config.num_nonmatch_background, 0.0, generator)
-    return Correspondences(_flatten(uv_a, uv_b, keep), obj, bg, int(depth_a.shape[0]))
+    background = ~mask_b if background_b is None else background_b.bool()
+    bg = _nonmatches(uv_a, uv_b, keep, background, config.num_nonmatch_background, 0.0,
+                     generator)
+    pasted = None
+    if pasted_b is not None:
+        pasted = _nonmatches(uv_a, uv_b, keep, pasted_b.bool(), num_nonmatch_pasted, 0.0,
+                             generator)
+    return Correspondences(_flatten(uv_a, uv_b, keep), obj, bg, int(depth_a.shape[0]), pasted)
 

@@ -133,6 +133,7 @@ class PairTerm:
         weight: Optional ``(N,)`` per-pair weight (confidence).
         scale: Multiplier of this term in the total loss.
         normalise: What a non-match term divides by (see :func:`nonmatch_loss`).
+        margin: This term's hinge margin (None: the run's margin).
     """
 
     name: str
@@ -144,6 +145,7 @@ class PairTerm:
     weight: torch.Tensor | None = None
     scale: float = 1.0
     normalise: Normalise = "hard"
+    margin: float | None = None
 
     def __len__(self) -> int:
         return int(self.uv_a.shape[0])
@@ -158,7 +160,8 @@ def term_loss(
     if term.kind == "match":
         return match_loss(d_a, d_b, term.weight)
     if term.kind == "nonmatch":
-        return nonmatch_loss(d_a, d_b, margin, term.weight, term.normalise)
+        own = margin if term.margin is None else term.margin
+        return nonmatch_loss(d_a, d_b, own, term.weight, term.normalise)
     raise ValueError(f"unknown loss term kind {term.kind!r} (term {term.name!r})")
 
 

@@ -21,7 +21,7 @@ terms between images of *different* sequences:
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -116,8 +116,11 @@ class HardSampler(DonSampler):
         self.classes, self.graph = found.classes, found.graph
         if len(self.classes) != len(self.scenes):
             raise ValueError(f"{len(self.classes)} classes for {len(self.scenes)} sequences")
-        self.frames_per_scene = np.array([len(s.frames) for s in self.scenes])
         self.cross_pairs = context.config.sampling.num_nonmatch_object
+
+    def pasted_weight(self, anchor: int, donor: int) -> float:
+        """A pasted object is a non-match of the anchor's when their classes differ."""
+        return float(self.classes[anchor] != self.classes[donor])
 
     def sample(self, step: int, random: StepRandom) -> Batch:
         chosen = self.draw_pairs(random)  # same-sequence pairs, one per element
@@ -140,7 +143,7 @@ class HardSampler(DonSampler):
         )
         same = torch.as_tensor(~cross, device=self.device)
         p = len(chosen)
-        terms = tuple(_filter_terms(don_terms(corr), same))
+        terms = tuple(_filter_terms(don_terms(corr, self.background_margin), same))
         across = object_pixel_pairs(masks_a, masks_b, self.cross_pairs, random.device)
         across = _keep_pairs(across, torch.as_tensor(cross, device=self.device))
         terms += (PairTerm("nonmatch_cross_class", "nonmatch", across.pair, across.uv_a,
@@ -158,9 +161,8 @@ def _filter_terms(terms: tuple[PairTerm, ...], allowed: torch.Tensor):
     """Keeps the pixel pairs of terms whose image pair (``index_a < p``) is allowed."""
     for t in terms:
         keep = allowed[t.index_a]
-        yield PairTerm(t.name, t.kind, t.index_a[keep], t.uv_a[keep], t.index_b[keep],
-                       t.uv_b[keep], None if t.weight is None else t.weight[keep], t.scale,
-                       t.normalise)
+        yield replace(t, index_a=t.index_a[keep], uv_a=t.uv_a[keep], index_b=t.index_b[keep],
+                      uv_b=t.uv_b[keep], weight=None if t.weight is None else t.weight[keep])
 
 
 def soft_scale(step: int, weight: float, warmup: int) -> float:
@@ -184,7 +186,6 @@ class SoftSampler(DonSampler):
         super().__init__(context)
         self.negative = negative(self.scenes)
         self.graph = getattr(self.negative, "graph", None)
-        self.frames_per_scene = np.array([len(s.frames) for s in self.scenes])
         self.negative_pairs = context.config.sampling.num_nonmatch_object
         aware = context.config.class_aware
         self.negative_scale, self.warmup = aware.soft_weight, aware.soft_warmup
@@ -193,6 +194,10 @@ class SoftSampler(DonSampler):
         if self.separate_negatives and context.world_size > 1:
             raise ValueError("class_aware.separate_negatives needs a single training process "
                              "(two forward passes per step do not suit DistributedDataParallel)")
+
+    def pasted_weight(self, anchor: int, donor: int) -> float:
+        """A pasted object's weight as a non-match: the negative rule's ``c`` of the pair."""
+        return float(self.negative.pasted_weight(anchor, donor))
 
     def sample(self, step: int, random: StepRandom) -> Batch:
         chosen = self.draw_pairs(random)
@@ -220,9 +225,9 @@ class SoftSampler(DonSampler):
             "negative_weight": weights.tolist(),
         }
         groups = (2 * p, p) if self.separate_negatives else None
+        terms = (*don_terms(corr, self.background_margin), negative)
         return Batch(torch.cat([images_a, images_b, images_n]),
-                     torch.cat([masks_a, masks_b, masks_n]), (*don_terms(corr), negative), info,
-                     groups)
+                     torch.cat([masks_a, masks_b, masks_n]), terms, info, groups)
 
 
 # --------------------------------------------------------------------------- factories
@@ -293,7 +298,12 @@ def graph_negatives(context: VariantContext, scenes):
                 return other, drawn.confidence
         return scene, 0.0
 
+    def pasted_weight(scene: int, donor: int) -> float:
+        return float(setup.graph.confidence[setup.node_of_scene[scene],
+                                            setup.node_of_scene[donor]])
+
     negative.graph = setup.graph  # type: ignore[attr-defined]  (logged by the loop)
+    negative.pasted_weight = pasted_weight  # type: ignore[attr-defined]  (synthetic clutter)
     return negative
 
 
@@ -313,6 +323,8 @@ def ground_truth_negatives(scenes):
             return scene, 0.0
         return int(others[scene][rng.integers(len(others[scene]))]), 1.0
 
+    negative.pasted_weight = (  # type: ignore[attr-defined]  (synthetic clutter)
+        lambda scene, donor: float(classes[scene] != classes[donor]))
     return negative
 
 

@@ -7,15 +7,52 @@ every 250 steps, weight decay 1e-4, D = 5, margin M = 0.5.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from cadon_viz.errors import OptionError, at_least
 from cadon_viz.model.augment import AugmentConfig
 from cadon_viz.model.correspondences import SamplingConfig
 from cadon_viz.model.network import NetworkConfig
 from cadon_viz.train.graph_setup import ClassAwareConfig
+
+
+@dataclass(frozen=True)
+class ClutterConfig:
+    """Self-supervised clutter in training: synthetic multi-object pairs and the background term.
+
+    A step's pair is, with probability ``synthetic``, a *synthetic clutter* pair: masked
+    objects cut from frames of other training sequences (their capture masks) are pasted
+    over one or both images, at a random shift. Matches hidden under a pasted object are
+    dropped; pixels of pasted objects in B are non-matches of A's object, weighted per
+    variant (1 for DON, by class for DON+Hard, by the graph's confidence ``c`` for
+    DON+Soft, by category for the +GT variants).
+
+    Attributes:
+        synthetic: Share of pairs that are synthetic clutter pairs (0: the paper's DON).
+        objects: Most objects pasted into an image (1 to ``objects`` drawn uniformly).
+        into: ``b`` pastes into the target image only, ``both`` into A and B.
+        pasted_nonmatches: Non-matches per pair between A's object and pasted objects in B.
+        background_margin: Hinge margin of the background non-match term (None: ``margin``;
+            Dense Object Nets' multi-object configurations use 2.0).
+    """
+
+    synthetic: float = 0.0
+    objects: int = 2
+    into: Literal["b", "both"] = "both"
+    pasted_nonmatches: int = 3000
+    background_margin: float | None = None
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.synthetic <= 1.0:
+            raise OptionError("--clutter.synthetic", f"must lie in [0, 1], got {self.synthetic}")
+        at_least("--clutter.objects", self.objects, 1)
+        at_least("--clutter.pasted-nonmatches", self.pasted_nonmatches, 0)
+        if self.background_margin is not None and not self.background_margin > 0:
+            raise OptionError("--clutter.background-margin",
+                              f"must be positive, got {self.background_margin}")
 
 
 @dataclass(frozen=True)
@@ -46,6 +83,7 @@ class TrainConfig:
         network: Network shape and initialisation.
         sampling: Correspondence counts and tests.
         augmentation: Augmentation strengths.
+        clutter: Synthetic clutter pairs and the background margin (off by default).
     """
 
     iterations: int = 3500
@@ -70,12 +108,25 @@ class TrainConfig:
     network: NetworkConfig = field(default_factory=NetworkConfig)
     sampling: SamplingConfig = field(default_factory=SamplingConfig)
     augmentation: AugmentConfig = field(default_factory=AugmentConfig)
+    clutter: ClutterConfig = field(default_factory=ClutterConfig)
 
     def __post_init__(self) -> None:
         """Raises :class:`OptionError` (a ValueError) naming the option out of range."""
         for name in ("iterations", "batch_size", "lr_decay_every", "checkpoint_every",
-                     "log_every", "image_log_every"):
+                     "log_every", "image_log_every", "keep_checkpoints", "max_cached_frames"):
             at_least(f"--{name.replace('_', '-')}", getattr(self, name), 1)
+        for name in ("lr", "margin"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise OptionError(f"--{name}", f"must be a positive finite number, got {value}")
+        if self.device is not None:
+            import torch
+
+            try:
+                torch.device(self.device)
+            except (RuntimeError, ValueError):
+                raise OptionError("--device", f"{self.device!r} is not a torch device (cpu, "
+                                              f"cuda, cuda:1, mps, ...)") from None
         if (self.height is None) != (self.width is None):
             given, missing = ("--height", "--width") if self.width is None else (
                 "--width", "--height")
@@ -103,19 +154,28 @@ def _jsonable(value: Any) -> Any:
 DEFAULT_CONFIG = TrainConfig()
 
 
-# what a resumed run must share with the run it continues: the loss and what it samples
-# (iterations, checkpointing, logging and the device may change)
-RESUME_KEYS = ("batch_size", "margin", "seed", "height", "width", "lr", "lr_decay",
+# what a resumed run must share with the run it continues: the variant, the data, the
+# network's shape, the loss and what it samples (iterations, checkpointing, logging and the
+# device may change). ``variant`` and ``dataset`` are not TrainConfig fields: the loop adds
+# them to both records. A key ending in ``.*`` stands for every setting under it.
+RESUME_KEYS = ("variant", "dataset", "network.backbone", "network.descriptor_dim",
+               "batch_size", "margin", "seed", "height", "width", "lr", "lr_decay",
                "lr_decay_every", "weight_decay", "class_aware.soft_weight",
                "class_aware.soft_warmup", "class_aware.soft_normalise",
-               "class_aware.separate_negatives")
+               "class_aware.separate_negatives", "clutter.synthetic", "clutter.objects",
+               "clutter.into", "clutter.pasted_nonmatches", "clutter.background_margin",
+               "augment", "augmentation.*", "sampling.*", "class_aware.*", "clutter.*")
+
+# settings under a ``.*`` key that do not change what is trained
+RESUME_IGNORED = ("class_aware.featuriser_weights",)
 
 
 def resume_conflicts(saved: dict[str, Any], current: dict[str, Any]) -> list[str]:
     """``"key: saved -> current"`` for each :data:`RESUME_KEYS` setting that differs.
 
-    Both are :meth:`TrainConfig.to_dict` forms; a key the saved run does not record (an
-    older run) is not compared.
+    Both are :meth:`TrainConfig.to_dict` forms (the loop adds ``variant`` and ``dataset``,
+    the dataset's fingerprint); a key the saved run does not record (an older run) is not
+    compared.
     """
     def get(d: dict[str, Any], dotted: str) -> tuple[bool, Any]:
         for part in dotted.split("."):
@@ -124,9 +184,21 @@ def resume_conflicts(saved: dict[str, Any], current: dict[str, Any]) -> list[str
             d = d[part]
         return True, d
 
-    out = []
+    def leaves(prefix: str, value: Any) -> list[str]:
+        if not isinstance(value, dict):
+            return [prefix]
+        return [key for k, v in value.items() for key in leaves(f"{prefix}.{k}", v)]
+
+    keys: list[str] = []
     for key in RESUME_KEYS:
+        if key.endswith(".*"):
+            found, subtree = get(current, key[:-2])
+            keys += leaves(key[:-2], subtree) if found else []
+        else:
+            keys.append(key)
+    out = []
+    for key in dict.fromkeys(keys):
         (has_old, old), (_, new) = get(saved, key), get(current, key)
-        if has_old and old != new:
+        if has_old and old != new and key not in RESUME_IGNORED:
             out.append(f"{key}: {old!r} -> {new!r}")
     return out

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -31,6 +31,7 @@ from cadon_viz.data import Dataset, DatasetError, Scene
 from cadon_viz.model.augment import augment_pairs
 from cadon_viz.model.correspondences import Correspondences, PixelPairs, sample_correspondences
 from cadon_viz.model.loss import PairTerm
+from cadon_viz.train.clutter import ClutterPairs, clutter_pairs
 from cadon_viz.train.config import TrainConfig
 from cadon_viz.train.frames import FrameStore, PairSampler
 
@@ -144,14 +145,26 @@ def _term(name: str, kind: str, pairs: PixelPairs, num_pairs: int) -> PairTerm:
     return PairTerm(name, kind, pairs.pair, pairs.uv_a, pairs.pair + num_pairs, pairs.uv_b)
 
 
-def don_terms(corr: Correspondences) -> tuple[PairTerm, ...]:
-    """The three Dense Object Nets terms for images stacked as ``[A_0..A_p, B_0..B_p]``."""
+def don_terms(corr: Correspondences,
+              background_margin: float | None = None) -> tuple[PairTerm, ...]:
+    """The three Dense Object Nets terms for images stacked as ``[A_0..A_p, B_0..B_p]``,
+    plus the weighted pasted-object non-matches of a synthetic clutter batch.
+
+    Args:
+        corr: The batch's correspondences.
+        background_margin: Margin of the background term (None: the run's margin).
+    """
     p = corr.num_pairs
-    return (
+    terms = (
         _term("match", "match", corr.matches, p),
         _term("nonmatch_object", "nonmatch", corr.nonmatch_object, p),
-        _term("nonmatch_background", "nonmatch", corr.nonmatch_background, p),
+        replace(_term("nonmatch_background", "nonmatch", corr.nonmatch_background, p),
+                margin=background_margin),
     )
+    if corr.nonmatch_pasted is not None:
+        terms += (replace(_term("nonmatch_pasted", "nonmatch", corr.nonmatch_pasted, p),
+                          weight=corr.pasted_weight),)
+    return terms
 
 
 def training_scenes(dataset: Dataset) -> list[Scene]:
@@ -196,6 +209,14 @@ class DonSampler:
             self.scenes, cfg.sampling.min_translation, cfg.sampling.min_rotation_deg,
             str(context.dataset.root),
         )
+        self.frames_per_scene = np.array([len(s.frames) for s in self.scenes])
+        self.background_margin = cfg.clutter.background_margin
+        self.last_clutter: ClutterPairs | None = None  # the last synthetic clutter batch
+
+    def pasted_weight(self, anchor: int, donor: int) -> float:
+        """Weight of a pasted object of sequence ``donor`` as a non-match of ``anchor``'s
+        object: plain DON takes every other object as different (1)."""
+        return 1.0
 
     def draw_pairs(self, random: StepRandom) -> list[tuple[int, int, int]]:
         return [self.pairs.sample(random.host) for _ in range(self.config.batch_size)]
@@ -210,6 +231,12 @@ class DonSampler:
         """
         a = self.store.batch(keys_a, self.device)
         b = self.store.batch(keys_b, self.device)
+        if self.config.clutter.synthetic > 0:
+            out = clutter_pairs(self.store, self.frames_per_scene, self.config, a, b,
+                                [s for s, _ in keys_a], self.pasted_weight, random.host,
+                                random.device)
+            self.last_clutter = out
+            return out.images_a, out.masks_a, out.images_b, out.masks_b, out.corr
         corr = sample_correspondences(
             a.depth, a.mask, a.K, a.T_world_camera, b.depth, b.mask, b.K, b.T_world_camera,
             self.config.sampling, random.device,
@@ -234,11 +261,13 @@ class DonSampler:
                  self.scenes[s].frames[j].index) for s, i, j in chosen
             ],
             "num_matches": len(corr.matches),
+            "synthetic_clutter": [] if self.last_clutter is None
+            else self.last_clutter.synthetic.tolist(),
         }
         return Batch(
             images=torch.cat([images_a, images_b]),
             masks=torch.cat([masks_a, masks_b]),
-            terms=don_terms(corr),
+            terms=don_terms(corr, self.background_margin),
             info=info,
         )
 
