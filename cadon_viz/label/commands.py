@@ -216,6 +216,7 @@ def serve(
     port: int = 8080,
     annotator: str | None = None,
     kinds: Literal["all", "multi_object", "single_object"] = "all",
+    allow_origin: list[str] = [],  # noqa: B006 - tyro reads the default; it is never mutated
 ) -> int:
     """Serves the labelling tool: the viser app in labelling mode (localhost by default).
 
@@ -230,6 +231,8 @@ def serve(
         port: TCP port.
         annotator: Name recorded with each label (default: $USER); editable in the browser.
         kinds: Which scenes to offer: all (multi-object first), multi_object, single_object.
+        allow_origin: Further origins (scheme://host:port) whose pages may connect, e.g.
+            http://myhost:8080; pages of any other site are refused.
     """
     from cadon_viz.data import Dataset, DatasetError
     from cadon_viz.errors import OptionError
@@ -240,9 +243,11 @@ def serve(
     from cadon_viz.label.store import LabelStore
     from cadon_viz.viz.app import App, AppContext
     from cadon_viz.viz.listen import check_listen
+    from cadon_viz.web_origin import check_allow_origins
 
     try:
         check_listen(host, port)
+        check_allow_origins(allow_origin)
         ds = Dataset.open(dataset)
         sch = load_schema(schema)
         _writable_folder(out)
@@ -255,7 +260,7 @@ def serve(
         print(f"ERROR {e}")
         return 1
     ctx = AppContext.create(ds, [])
-    app = App(ctx, host=host, port=port,
+    app = App(ctx, host=host, port=port, allow_origins=allow_origin,
               panels={"Label": lambda c, client, _session: LabelPanel(c, client, labels)})
     if app.port != port:  # taken between the check and viser's bind: viser moved on
         app.server.stop()

@@ -19,6 +19,7 @@ def serve(
     standins: bool = False,
     device: str | None = None,
     threads: int = 1,
+    allow_origin: list[str] = [],  # noqa: B006 - tyro reads the default; it is never mutated
 ) -> int:
     """Serves the browser app over a dataset and trained runs (localhost by default).
 
@@ -38,10 +39,13 @@ def serve(
         threads: Torch CPU threads. One keeps a click's maths fast on a busy machine
             (multi-threaded small ops stall when cores are shared); describing newly
             selected images on the CPU is then slower.
+        allow_origin: Further origins (scheme://host:port) whose pages may connect, e.g.
+            http://myhost:8080 when the app is opened by another name than --host; pages
+            of any other site are refused.
     """
     try:
         app = build_app(dataset, list(models), host, port, rerun, graph, standins, device,
-                        threads)
+                        threads, list(allow_origin))
     except AppSetupError as e:
         print(f"ERROR {e}")
         return 1
@@ -64,12 +68,14 @@ def build_app(
     standins: bool = False,
     device: str | None = None,
     threads: int = 1,
+    allow_origin: list[str] | None = None,
 ):
     """Starts the app (serving in the background) and returns it; see :func:`serve`.
 
     Raises:
         AppSetupError: naming the dataset or model at fault.
-        OptionError: naming ``--host`` or ``--port`` when the app cannot listen there.
+        OptionError: naming ``--host`` or ``--port`` when the app cannot listen there,
+            or ``--allow-origin`` when one is not an origin.
     """
     import torch
 
@@ -79,8 +85,10 @@ def build_app(
     from cadon_viz.viz.app import App, AppContext, find_graph
     from cadon_viz.viz.listen import check_listen
     from cadon_viz.viz.models import load_models, standin_models
+    from cadon_viz.web_origin import check_allow_origins
 
     check_listen(host, port)  # before minutes of loading, and viser would move port
+    check_allow_origins(allow_origin or ())
     if threads > 0:
         torch.set_num_threads(threads)
     try:
@@ -111,7 +119,8 @@ def build_app(
         from cadon_viz.viz.rerun_export import RerunLog
 
         log = RerunLog(rerun)
-    app = App(AppContext.create(ds, loaded, graph_obj, log), host=host, port=port)
+    app = App(AppContext.create(ds, loaded, graph_obj, log), host=host, port=port,
+              allow_origins=allow_origin or ())
     if app.port != port:  # taken between the check and viser's bind: viser moved on
         app.stop()
         raise OptionError("--port", f"{port} was taken while the app started (pass another "
