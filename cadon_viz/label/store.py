@@ -4,18 +4,29 @@ Every edit is one JSON line appended to ``journal.jsonl`` under an exclusive
 file lock, flushed and fsynced before :meth:`LabelStore.apply` returns; only
 then is the browser told "saved". The current labels are the replay of the
 journal, so killing the server at any moment loses nothing that was reported
-saved (a torn last line, from a kill mid-write, is ignored on replay). Several
-browsers share one store: edits are serialised by a lock, and undo is an
-ordinary appended edit that restores what the undoing client overwrote.
+saved. Several browsers share one store: edits are serialised by a lock, and
+undo is an ordinary appended edit that restores what the undoing client
+overwrote.
+
+An append is whole or refused: a write the kernel cuts short is continued, and
+one it refuses (a full disk) is cut back to where the journal ended before, so
+that :class:`JournalError` (naming the journal) is raised with nothing of the
+append left behind. Readers take a shared lock, so they never see half of an
+append that may still be cut back. A torn last line (a kill mid-write) is set
+aside in ``journal.torn-<time>`` next to the journal, with a message, when the
+store opens and before every append; it is never glued onto nor silently lost.
 """
 
 from __future__ import annotations
 
+import errno
 import fcntl
 import json
 import math
 import os
+import sys
 import threading
+import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
@@ -23,6 +34,11 @@ from cadon_viz.data.errors import DatasetError
 from cadon_viz.eval.keypoints import now_iso
 
 JOURNAL = "journal.jsonl"
+TORN = "journal.torn-"  # + UTC time: a torn last line, set aside
+
+
+class JournalError(DatasetError):
+    """An append to the journal was refused; nothing of it is in the journal."""
 
 
 @dataclass(frozen=True, order=True)
@@ -137,17 +153,58 @@ class LabelStore:
         self._redo: dict[str, list[tuple[LabelKey, Label | None, Label | None]]] = {}
         self._offset = 0
         self._lines = 0  # complete lines replayed so far
-        self._replay()
+        self._recover()
 
     # ------------------------------------------------------------------ reading
 
-    def _replay(self) -> None:
-        """Applies journal lines written since the last replay (by us or another process)."""
+    def _recover(self) -> None:
+        """Replays the journal, setting aside a torn last line (see :meth:`_set_aside`).
+
+        A journal this process may not write (a read-only folder) is only read; its torn
+        line, if any, is then ignored with a warning.
+        """
         if not self.path.exists():
             return
-        with open(self.path, "rb") as f:
-            f.seek(self._offset)
-            data = f.read()
+        try:
+            fd = os.open(self.path, os.O_RDWR | os.O_APPEND)
+        except OSError:
+            tail = self._replay()
+            if tail:
+                _warn(f"WARNING {self.path}: the last line is torn ({len(tail)} bytes, a "
+                      "write cut off); it is ignored (the folder cannot be written)")
+            return
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+            tail = self._replay_fd(fd)
+            if tail:
+                try:
+                    self._set_aside(fd, tail)
+                except OSError as e:
+                    _warn(f"WARNING {self.path}: the last line is torn ({len(tail)} bytes); "
+                          f"it is ignored, it could not be set aside ({_why(e)})")
+        finally:
+            os.close(fd)  # releases the lock
+
+    def _replay(self) -> bytes:
+        """Applies journal lines written since the last replay (by us or another process),
+        under a shared lock; returns the torn tail after the last newline, if any."""
+        try:
+            fd = os.open(self.path, os.O_RDONLY)
+        except FileNotFoundError:
+            return b""
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH)  # an append in progress may still be cut back
+            return self._replay_fd(fd)
+        finally:
+            os.close(fd)
+
+    def _replay_fd(self, fd: int) -> bytes:
+        """:meth:`_replay` from ``fd``, whose lock the caller holds."""
+        size = os.fstat(fd).st_size
+        if size < self._offset:  # cut below what was read: read it all again
+            self._labels.clear()
+            self._offset = self._lines = 0
+        data = os.pread(fd, size - self._offset, self._offset)
         lines = data.split(b"\n")
         complete, tail = lines[:-1], lines[-1]  # tail: empty, or a torn line from a kill
         offset = self._offset
@@ -162,6 +219,22 @@ class LabelStore:
             offset += len(raw) + 1
         self._lines += len(complete)
         self._offset += len(data) - len(tail)
+        return tail
+
+    def _set_aside(self, fd: int, tail: bytes) -> Path:
+        """Moves a torn last line (``tail``, after the last newline) into a side file next
+        to the journal, then cuts it off the journal; the caller holds the exclusive lock.
+
+        Raises:
+            OSError: if the side file cannot be written (the journal is then unchanged).
+        """
+        side = _write_new(self.folder, TORN + _stamp(), tail)
+        os.ftruncate(fd, self._offset)
+        os.fsync(fd)
+        _warn(f"WARNING {self.path}: its last line was torn (a write cut off, e.g. by a "
+              f"kill): set aside {len(tail)} bytes in {side.name} next to it; the journal "
+              "goes on from its last whole line")
+        return side
 
     def _set(self, key: LabelKey, label: Label | None) -> None:
         if label is None:
@@ -183,19 +256,39 @@ class LabelStore:
     # ------------------------------------------------------------------ writing
 
     def _append(self, edits: list[Edit]) -> None:
-        payload = "".join(e.to_json() + "\n" for e in edits).encode("utf-8")
-        fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        """Appends ``edits`` durably, whole or not at all.
+
+        Raises:
+            JournalError: naming the journal, when any of it could not be written (a full
+                disk, an I/O error) or an edit would not replay; the journal is as before.
+            DatasetError: if the journal holds a corrupt line.
+        """
+        payload = _encode(edits, self.path)
+        what = f"{len(edits)} edit{'s' if len(edits) != 1 else ''}"
+        try:
+            fd = os.open(self.path, os.O_RDWR | os.O_APPEND | os.O_CREAT, 0o644)
+        except OSError as e:
+            raise JournalError(self.path, f"cannot save {what}: cannot open it "
+                                          f"({_why(e)})") from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX)
+            tail = self._replay_fd(fd)  # another process may have appended meanwhile
+            if tail:
+                try:
+                    self._set_aside(fd, tail)
+                except OSError as e:
+                    raise JournalError(self.path, f"cannot save {what}: it ends in a torn "
+                                                  "line that cannot be set aside "
+                                                  f"({_why(e)}); nothing was written") from None
+            start = os.fstat(fd).st_size
             try:
-                self._replay()  # another process may have appended meanwhile
-                os.write(fd, payload)
+                _write_all(fd, payload)
                 os.fsync(fd)
-            finally:
-                fcntl.flock(fd, fcntl.LOCK_UN)
+            except OSError as e:
+                raise JournalError(self.path, _refused(what, e, _cut_back(fd, start))) from None
+            self._replay_fd(fd)
         finally:
-            os.close(fd)
-        self._replay()
+            os.close(fd)  # releases the lock
 
     def apply(self, key: LabelKey, label: Label | None, client: str = "") -> None:
         """Sets (or, with ``label=None``, deletes) one label; durable when this returns."""
@@ -237,3 +330,96 @@ class LabelStore:
                 target.setdefault(client, []).append((key, before, after))
                 return key
             return None
+
+
+# ---------------------------------------------------------------------- helpers
+
+
+def _encode(edits: list[Edit], path: Path) -> bytes:
+    """The journal lines of ``edits``, each checked to replay as written.
+
+    Raises:
+        JournalError: naming the first edit that would make a corrupt line.
+    """
+    lines = []
+    for i, edit in enumerate(edits):
+        line = edit.to_json()
+        try:
+            Edit.from_json(line)
+        except ValueError as e:
+            raise JournalError(path, f"edit {i} of {len(edits)} ({edit.key}) cannot be "
+                                     f"journalled: {e}; nothing was written") from None
+        lines.append(line + "\n")
+    return "".join(lines).encode("utf-8")
+
+
+def _write_all(fd: int, payload: bytes) -> None:
+    """Writes every byte of ``payload``: ``os.write`` may write fewer (a nearly full disk).
+
+    Raises:
+        OSError: when the rest cannot be written (ENOSPC, EIO...).
+    """
+    view = memoryview(payload)
+    while view:
+        written = os.write(fd, view)
+        if written <= 0:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        view = view[written:]
+
+
+def _cut_back(fd: int, size: int) -> bool:
+    """Truncates the journal back to ``size`` bytes (before a refused append); False if
+    even that failed (the torn rest is then set aside by the next open or append)."""
+    try:
+        os.ftruncate(fd, size)
+        os.fsync(fd)
+    except OSError:
+        return False
+    return True
+
+
+def _refused(what: str, error: OSError, cut_back: bool) -> str:
+    """Why an append was refused, and in what state it left the journal."""
+    state = ("nothing of it was written, the journal is as before" if cut_back else
+             "the journal could not be cut back: its torn last line is set aside when it "
+             "is next opened")
+    return f"cannot save {what} ({_why(error)}); {state}. Free some space and save again"
+
+
+def _why(error: OSError) -> str:
+    return error.strerror or str(error)
+
+
+def _stamp() -> str:
+    """The UTC time now, for side file names (``20261215T101500.123456Z``)."""
+    now = time.time()
+    return time.strftime("%Y%m%dT%H%M%S", time.gmtime(now)) + f".{int(now % 1 * 1e6):06d}Z"
+
+
+def _write_new(folder: Path, name: str, data: bytes) -> Path:
+    """Writes ``data`` durably to a new file ``folder/name`` (``name-1``... if taken).
+
+    Raises:
+        OSError: if it cannot be written; a partly written file is removed.
+    """
+    for n in range(1000):
+        path = folder / (name if n == 0 else f"{name}-{n}")
+        try:
+            fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        except FileExistsError:
+            continue
+        try:
+            _write_all(fd, data)
+            os.fsync(fd)
+        except OSError:
+            os.close(fd)
+            path.unlink(missing_ok=True)
+            raise
+        os.close(fd)
+        return path
+    raise OSError(errno.EEXIST, f"{folder / name}: 1000 side files of that name exist")
+
+
+def _warn(message: str) -> None:
+    """Tells the user (stderr: the server's log, the command's terminal)."""
+    print(message, file=sys.stderr, flush=True)
