@@ -162,15 +162,16 @@ def import_(
         else:
             raise DatasetError(source, "no dataset to check the keypoints against: pass "
                                        "--dataset")
-        check_edits(edits, ds, sch, source)
+        check_edits(edits, ds, sch, source)  # all of it is checked before any is written
         if dataset is not None and schema is not None:
             write_session(labels, ds, schema)
-        LabelStore(labels).apply_many(edits)
+        LabelStore(labels).apply_many(edits)  # one append: whole, or a JournalError
     except DatasetError as e:
         print(f"ERROR {e}")
         return 1
     except OSError as e:
-        print(f"ERROR {labels}: cannot write the journal ({e.strerror or e})")
+        print(f"ERROR {e.filename or labels}: cannot write it ({e.strerror or e}); no "
+              "keypoint was imported")
         return 1
     print(f"imported {len(edits)} keypoints into {labels}")
     return 0
@@ -258,6 +259,9 @@ def serve(
         write_session(out, ds, schema)
     except (DatasetError, OptionError) as e:
         print(f"ERROR {e}")
+        return 1
+    except OSError as e:  # e.g. a full disk while session.yaml is written
+        print(f"ERROR {e.filename or out}: cannot write it ({e.strerror or e})")
         return 1
     ctx = AppContext.create(ds, [])
     app = App(ctx, host=host, port=port, allow_origins=allow_origin,
