@@ -179,9 +179,9 @@ class OriginGuard:
         """A 403 response for a handshake from a foreign origin, else None (go on)."""
         values = request.headers.get_all("Origin")
         origin = values[0] if len(values) == 1 else None
-        local = connection.local_address
-        port, hosts = int(local[1]), (self.host, str(local[0]))
-        if len(values) <= 1 and origin_allowed(origin, port, hosts, self.extra):
+        local = connection.local_address  # (address, port, ...) the connection arrived on
+        if local is not None and len(values) <= 1 and origin_allowed(
+                origin, int(local[1]), (self.host, str(local[0])), self.extra):
             return None
         shown = origin if len(values) <= 1 else ", ".join(values)
         if shown not in self.refused:
