@@ -74,6 +74,7 @@ def correspondence(
         split_metrics,
     )
     from cadon_viz.eval.keypoints import load_keypoints
+    from cadon_viz.eval.measure_stats import add_measures, plot_measure_cdfs
     from cadon_viz.eval.pairs import evaluation_pairs, same_instance
 
     # every check before the first pair is computed; a UserError is one ERROR line (cli)
@@ -97,15 +98,19 @@ def correspondence(
             metrics[kind] = kind_metrics(errors, {n: r.metrics() for n, r in res.items()}, seed,
                                          clusters)
             paired[kind] = paired_table(errors, reference, seed=seed, clusters=clusters)
+            add_measures(metrics[kind], paired[kind], res, reference, clusters, seed)  # DON's
             if kind == "single_object":  # same-instance and cross-instance pairs apart
                 same = same_instance(content, pairs)
                 for tag, mask in (("same_instance", same), ("cross_instance", ~same)):
                     if mask.any():
                         metrics[f"{kind}_{tag}"] = split_metrics(errors, mask, seed, clusters)
+                        add_measures(metrics[f"{kind}_{tag}"], {}, res, reference, clusters,
+                                     seed, mask)
     if not results:
         print(f"ERROR {benchmark}: no evaluation pairs (needs single-object query images)")
         return 1
     plot_cdfs(results, out / "cdf.png")
+    plot_measure_cdfs(results, out)  # cdf_<measure>.png
     metrics["paired"] = {k: v for k, v in paired.items() if v}
     atomic_write_text(out / "metrics.json", json.dumps(metrics, indent=1) + "\n")
     _record(out)
@@ -116,6 +121,11 @@ def correspondence(
             lo, hi = m["ci95"]["under_0.05"]
             print(f"{kind:30s} {name:24s} pairs={m['pairs']:5d} <0.05={m['under_0.05']:.3f} "
                   f"[{lo:.3f}, {hi:.3f}] median={m['median']:.4f} auc={m['auc_0.10']:.3f}")
+            if "false_positives" in m:
+                print(f"{'':30s} {'':24s} false positives={m['false_positives']['mean']:.4f} "
+                      f"(object pixels {m['false_positives_masked']['mean']:.4f}) true-match "
+                      f"distance={m['true_match_distance']['mean']:.3f} "
+                      f"3D={m['error_3d_cm']['median']:.1f} cm (means; 3D median)")
     for kind, table in metrics["paired"].items():
         for label, d in table.items():
             f = d["under_0.05"]

@@ -5,13 +5,15 @@ describes the query and the target image, takes the query keypoint's
 descriptor and finds its best match by L2 over the *whole* target image. The
 error is the pixel distance to the nearest acceptable answer over the image
 diagonal; where depth is present, the 3D distance between the matched and the
-true surface points is recorded too.
+true surface points is recorded too. DON's measures of each pair (the fraction of false
+positives over the image and over the target's object pixels, and the descriptor distance
+to the true match; :mod:`cadon_viz.eval.measures`) come from the same descriptors.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
 
@@ -21,6 +23,7 @@ from tqdm import tqdm
 
 from cadon_viz.data.scene import Dataset, Frame
 from cadon_viz.eval.keypoints import KeypointFile
+from cadon_viz.eval.measures import pair_measures
 from cadon_viz.eval.metrics import summarise
 from cadon_viz.eval.pairs import EvalPair, evaluation_pairs
 
@@ -38,10 +41,18 @@ class MethodResult:
     Attributes:
         errors: ``(P,)`` pixel error over the image diagonal, one per pair.
         errors_3d: ``(P,)`` metres between matched and true surface points (NaN without depth).
+        false_positives: ``(P,)`` share of the target's pixels at least as close to the query
+            as the true match (:func:`cadon_viz.eval.measures.false_positive_fraction`).
+        false_positives_masked: ``(P,)`` the same share over the target's object pixels
+            (NaN without a mask).
+        true_distances: ``(P,)`` descriptor distance from the query to the true match.
     """
 
     errors: np.ndarray
     errors_3d: np.ndarray
+    false_positives: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    false_positives_masked: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    true_distances: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def metrics(self) -> dict[str, float]:
         out = summarise(self.errors)
@@ -74,6 +85,16 @@ def _surface_point(frame: Frame, uv: np.ndarray) -> np.ndarray:
     return np.full(3, np.nan) if p is None else p
 
 
+def object_mask(frame: Frame) -> np.ndarray | None:
+    """``bool (H, W)`` pixels of any object in ``frame`` (its instance mask, else its object
+    mask), or None when the frame has neither."""
+    if frame.instance_mask_path.is_file():
+        return frame.instance_mask() > 0
+    if frame.mask_path.is_file():
+        return np.asarray(frame.mask(), dtype=bool)
+    return None
+
+
 def _frame_lookup(dataset: Dataset, content: KeypointFile) -> Callable[[int], Frame]:
     images = {i.id: i for i in content.images}
 
@@ -101,7 +122,8 @@ def evaluate(
     results = {}
     for name, describer in methods.items():
         cache = _DescriptorCache(frame_of, describer)
-        errors, errors_3d = [], []
+        errors, errors_3d, measures = [], [], []
+        masks: dict[int, np.ndarray | None] = {}
         it: Iterable[EvalPair] = pairs
         if progress:
             it = tqdm(pairs, desc=f"{name} ({target_kind})", unit="pair")
@@ -110,6 +132,10 @@ def evaluate(
             u, v = (int(round(c)) for c in pair.query_uv)
             (mu, mv), _ = best_match(query_desc[:, v, u], cache(pair.target_image))
             target = frame_of(pair.target_image)
+            if pair.target_image not in masks:
+                masks[pair.target_image] = object_mask(target)
+            measures.append(pair_measures(query_desc[:, v, u], cache(pair.target_image),
+                                          pair.target_uv, masks[pair.target_image]))
             d = np.linalg.norm(pair.target_uv - np.array([mu, mv], dtype=np.float64), axis=1)
             errors.append(d.min() / np.hypot(target.width, target.height))
             matched = _surface_point(target, np.array([mu, mv]))
@@ -117,7 +143,11 @@ def evaluate(
             errors_3d.append(np.nanmin(np.linalg.norm(truths - matched, axis=1))
                              if np.isfinite(truths).any() and np.isfinite(matched).all()
                              else np.nan)
-        results[name] = MethodResult(np.asarray(errors), np.asarray(errors_3d))
+        results[name] = MethodResult(
+            np.asarray(errors), np.asarray(errors_3d),
+            np.array([m.false_positives for m in measures], dtype=np.float64),
+            np.array([m.false_positives_masked for m in measures], dtype=np.float64),
+            np.array([m.true_distance for m in measures], dtype=np.float64))
         cache.cache.clear()
     return results
 

@@ -65,6 +65,59 @@ def _correspondence(folder: Path, out_dir: Path, tag: str) -> list[str]:
                      for k in ("under_0.05", "median", "auc_0.10")]
             lines.append(f"| {label} | " + " | ".join(cells) + " |")
         lines.append("")
+    return lines + _measures(metrics, paired, folder, out_dir, tag)
+
+
+_MEASURE_COLUMNS = (("false_positives", "mean", "false positives, image: mean", 4),
+                    ("false_positives_masked", "mean", "false positives, object pixels: mean", 4),
+                    ("true_match_distance", "mean", "true-match distance: mean", 3),
+                    ("error_3d_cm", "median", "3D error (cm): median", 1),
+                    ("error_3d_cm", "mean", "3D error (cm): mean", 1))
+
+
+def _with_interval(m: dict, stat: str, digits: int) -> str:
+    lo, hi = m["ci95"][stat]
+    return f"{m[stat]:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
+def _measures(metrics: dict, paired: dict, folder: Path, out_dir: Path, tag: str) -> list[str]:
+    """DON's measures (``cadon_viz.eval.measure_stats``): their CDF figures and a table per
+    target kind, then their paired differences; nothing for metrics written without them."""
+    if not any("false_positives" in m for per in metrics.values() for m in per.values()):
+        return []
+    from cadon_viz.eval.measure_stats import MEASURES
+
+    lines = ["DON's measures (docs/keypoints.md): per pair, the share of the target's pixels (or "
+             "of its object pixels) at least as close to the query as the true match, the "
+             "descriptor distance to the true match, and the 3D error of the best match; 95% "
+             "bootstrap intervals as above.", ""]
+    for key in MEASURES:
+        if (folder / f"cdf_{key}.png").is_file():
+            lines += [_figure(folder / f"cdf_{key}.png", out_dir, f"{tag}_cdf_{key}.png"), ""]
+    head = "| method | " + " | ".join(c[2] for c in _MEASURE_COLUMNS) + " |"
+    for kind, per_method in metrics.items():
+        rows = [(name, m) for name, m in per_method.items() if "false_positives" in m]
+        if not rows:
+            continue
+        lines += [f"**DON's measures, {kind.replace('_', '-')} targets**", "", head,
+                  "|---" * (len(_MEASURE_COLUMNS) + 1) + "|"]
+        lines += [f"| {name} | " + " | ".join(_with_interval(m[k], stat, d)
+                                              for k, stat, _, d in _MEASURE_COLUMNS) + " |"
+                  for name, m in rows]
+        lines.append("")
+    for kind, table in paired.items():
+        rows = [(label, d) for label, d in table.items() if "false_positives_mean" in d]
+        if not rows:
+            continue
+        lines += [f"**DON's measures, paired differences, {kind.replace('_', '-')} targets** "
+                  "(same pairs, 95% bootstrap interval)", "",
+                  head.replace("| method |", "| difference |"),
+                  "|---" * (len(_MEASURE_COLUMNS) + 1) + "|"]
+        for label, d in rows:
+            cells = [f"{d[f'{k}_{stat}']['difference']:+.{n}f} [{d[f'{k}_{stat}']['low']:+.{n}f}"
+                     f", {d[f'{k}_{stat}']['high']:+.{n}f}]" for k, stat, _, n in _MEASURE_COLUMNS]
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        lines.append("")
     return lines
 
 
