@@ -57,8 +57,8 @@ def brute_patch(source, uv, target, radius, step):
 
 def test_patch_distance_matches_brute_force():
     g = torch.Generator().manual_seed(1)
-    source, target = torch.randn(3, 6, 7, generator=g), torch.randn(3, 5, 6, generator=g)
-    for uv, radius, step in [((3, 2), 1, 1), ((0, 5), 1, 2), ((6, 0), 2, 1)]:
+    source, target = torch.randn(3, 5, 6, generator=g), torch.randn(3, 4, 5, generator=g)
+    for uv, radius, step in [((3, 2), 1, 1), ((0, 4), 1, 2), ((5, 0), 2, 1)]:
         got = patch_distance_image(source, uv, target, radius, step)
         assert torch.allclose(got, brute_patch(source, uv, target, radius, step), atol=1e-4)
 

@@ -47,8 +47,11 @@ def cycle_consistent_match(source: torch.Tensor, uv: tuple[int, int], target: to
     """
     u, v = uv
     candidates = nearest_pixels(source[:, v, u], target, k)
-    back = torch.stack([nearest_pixels(target[:, int(cv), int(cu)], source, 1)[0]
-                        for cu, cv in candidates.tolist()])
+    descriptors = target[:, candidates[:, 1], candidates[:, 0]].T.float()  # (k, D)
+    flat = source.reshape(source.shape[0], -1).float()  # (D, N)
+    squared = ((descriptors**2).sum(1, keepdim=True) - 2 * descriptors @ flat
+               + (flat**2).sum(0, keepdim=True))
+    back = _uv(torch.argmin(squared, dim=1), source.shape[-1])
     cycle = (back.float() - torch.tensor([u, v], dtype=torch.float32)).norm(dim=-1)
     best = int(torch.argmin(cycle))  # argmin takes the first, i.e. the nearest descriptor
     chosen = candidates[best]
