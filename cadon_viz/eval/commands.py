@@ -257,13 +257,17 @@ def landing(
     clicks_per_frame: int = 10,
     reference: str = "don",
     seed: int = 0,
+    training_sequences: int | None = None,
 ) -> int:
     """Where a click lands: the object under each best match in the clutter scenes.
 
     Clicks are seeded object pixels of the held-out single-object frames. Each is matched into
     every clutter frame that shows its category, and the ground-truth mask under the match
     says whether it landed on the clicked instance, another instance of its category, another
-    category, a distractor or the background (truth used to report only).
+    category, a distractor or the background (truth used to report only). Split rows follow
+    (landing.json "splits"): held-out against training instances (with extra clicks on
+    training sequences), the clicked category's visible area in the clutter frame (terciles),
+    and the best match searched over object pixels only.
 
     Args:
         dataset: Dataset with held-out single-object sequences and multi-object scenes.
@@ -274,6 +278,8 @@ def landing(
         clicks_per_frame: Clicks drawn on each source frame's object.
         reference: Model name the paired differences of the category rate are taken against.
         seed: Seed of the clicks and of the bootstrap.
+        training_sequences: Training sequences clicked too, for the split rows only
+            (default: as many as the held-out sources; 0: none).
     """
     import json
 
@@ -283,7 +289,13 @@ def landing(
     from cadon_viz.data.layout import atomic_write_text
     from cadon_viz.errors import UserError, writable_dir
     from cadon_viz.eval.landing import landing as land
-    from cadon_viz.eval.landing import markdown_table, paired_table, plot_landing, sample_clicks
+    from cadon_viz.eval.landing import markdown_table, plot_landing, sample_clicks
+    from cadon_viz.eval.landing_split import (
+        landing_splits,
+        main_rows,
+        split_table,
+        training_objects,
+    )
 
     writable_dir(out)
     ds = Dataset.open(dataset)
@@ -292,18 +304,19 @@ def landing(
         print("ERROR nothing to evaluate: pass --models and/or --daisy")
         return 1
     try:
-        clicks, targets, frames = sample_clicks(ds, frames_per_scene, clicks_per_frame, seed)
+        clicks, targets, frames = sample_clicks(ds, frames_per_scene, clicks_per_frame, seed,
+                                                training_sequences)
     except ValueError as e:
         raise UserError(str(e)) from None
     results = [land(method.describe, name, clicks, targets, frames,
                     progress=lambda xs, n=name: tqdm(xs, desc=n, unit="frame"))
                for name, method in methods.items()]
-    summaries = {r.model: r.summary(seed) for r in results}
-    paired = paired_table(results, reference, seed)
-    table = markdown_table(summaries, paired)
+    summaries, paired = main_rows(results, clicks, reference, seed)  # held-out clicks
+    splits = landing_splits(results, clicks, targets, training_objects(ds), reference, seed)
+    table = markdown_table(summaries, paired) + "\n\n" + split_table(splits)
     atomic_write_text(out / "landing.md", table + "\n")
-    atomic_write_text(out / "landing.json",
-                      json.dumps({"models": summaries, "paired": paired}, indent=1) + "\n")
+    atomic_write_text(out / "landing.json", json.dumps(
+        {"models": summaries, "paired": paired, **splits}, indent=1) + "\n")
     plot_landing(summaries, out / "landing.png")
     _record(out)
     print(table)

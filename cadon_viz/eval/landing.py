@@ -2,10 +2,12 @@
 
 A user clicks an object in one image and looks at where its best match lands in a
 cluttered scene. :func:`landing` scores that for many clicks at once. Each click is a
-seeded object pixel of a held-out single-object frame. It is matched, over the whole
-image, into every clutter frame that shows an object of the clicked category. The
-ground-truth instance mask under each match sorts it into one of :data:`OUTCOMES`. The
-truth is used to report only, never to train.
+seeded object pixel of a held-out single-object frame (and, optionally, of frames of
+training sequences: :mod:`cadon_viz.eval.landing_split` reports held-out and training
+instances apart). It is matched, over the whole image and, separately, over the clutter
+frame's object pixels only (DON's "masked" search), into every clutter frame that shows an
+object of the clicked category. The ground-truth instance mask under each match sorts it
+into one of :data:`OUTCOMES`. The truth is used to report only, never to train.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import numpy as np
 import torch
 
 from cadon_viz.data.scene import Dataset, Frame, ObjectInfo, Scene, evenly_spaced
-from cadon_viz.model.infer import best_match, descriptor_at
+from cadon_viz.model.infer import descriptor_at, squared_distance_image
 
 OUTCOMES = ("same_instance", "same_category", "other_category", "distractor", "background")
 """Where a match can land: on the clicked instance, on another instance of its category, on
@@ -79,12 +81,18 @@ def paired_rate_difference(hits_a: np.ndarray, hits_b: np.ndarray, totals: np.nd
 
 @dataclass(frozen=True)
 class Click:
-    """One click: a pixel of a held-out single-object frame and the object under it."""
+    """One click: a pixel of a single-object frame and the object under it.
+
+    Attributes:
+        training: The frame belongs to a training sequence (an extra click, not one of the
+            held-out clicks that the main figures are taken over).
+    """
 
     scene: str
     frame: int
     uv: tuple[int, int]
     clicked: ObjectInfo
+    training: bool = False
 
 
 @dataclass(frozen=True)
@@ -114,13 +122,37 @@ def main_object(scene: Scene) -> ObjectInfo | None:
     return objects[0] if len(objects) == 1 else None
 
 
+def _clicks_on(scenes: Sequence[Scene], frames_per_scene: int, clicks_per_frame: int,
+               rng: np.random.Generator, frames: dict[tuple[str, int], Frame],
+               training: bool = False) -> list[Click]:
+    """Seeded clicks on the main object of ``scenes``' frames (adds the frames to ``frames``)."""
+    clicks = []
+    for scene in scenes:
+        obj = main_object(scene)
+        for frame in evenly_spaced(scene.frames, frames_per_scene):
+            ids = frame.instance_mask()
+            rows, cols = np.nonzero(ids == obj.instance_id)
+            if rows.size == 0:
+                continue
+            frames[(scene.name, frame.index)] = frame
+            for k in rng.choice(rows.size, min(clicks_per_frame, rows.size), replace=False):
+                clicks.append(Click(scene.name, frame.index, (int(cols[k]), int(rows[k])), obj,
+                                    training))
+    return clicks
+
+
 def sample_clicks(dataset: Dataset, frames_per_scene: int = 4, clicks_per_frame: int = 10,
-                  seed: int = 0) -> tuple[list[Click], list[Target], dict[tuple[str, int], Frame]]:
+                  seed: int = 0, training_sequences: int | None = 0
+                  ) -> tuple[list[Click], list[Target], dict[tuple[str, int], Frame]]:
     """Seeded clicks on held-out single-object frames and the clutter frames to match into.
 
     Sources are the single-object test sequences (all single-object sequences when the
     dataset has no test split) with one labelled object; clicks are drawn from the pixels
-    of that object's instance. Targets are the frames of the multi-object scenes.
+    of that object's instance. Targets are the frames of the multi-object scenes. With
+    ``training_sequences`` and a test split, clicks are also drawn (after the others, with
+    their own seeded draw, so the held-out clicks stay the same) from that many training
+    sequences, chosen by the seed (``None``: as many as the held-out sources); they carry
+    ``Click.training``.
 
     Returns:
         ``(clicks, targets, frames)``, ``frames`` by ``(scene, index)`` for describing.
@@ -136,17 +168,16 @@ def sample_clicks(dataset: Dataset, frames_per_scene: int = 4, clicks_per_frame:
         raise ValueError(f"{dataset.root}: needs single-object sequences with one labelled "
                          f"object and multi-object scenes (has {len(sources)} and "
                          f"{len(clutter)})")
-    clicks, frames = [], {}
-    for scene in sources:
-        obj = main_object(scene)
-        for frame in evenly_spaced(scene.frames, frames_per_scene):
-            ids = frame.instance_mask()
-            rows, cols = np.nonzero(ids == obj.instance_id)
-            if rows.size == 0:
-                continue
-            frames[(scene.name, frame.index)] = frame
-            for k in rng.choice(rows.size, min(clicks_per_frame, rows.size), replace=False):
-                clicks.append(Click(scene.name, frame.index, (int(cols[k]), int(rows[k])), obj))
+    frames: dict[tuple[str, int], Frame] = {}
+    clicks = _clicks_on(sources, frames_per_scene, clicks_per_frame, rng, frames)
+    trained = [s for s in singles if s.meta.split == "train"] if sources is not singles else []
+    wanted = len(sources) if training_sequences is None else training_sequences
+    if wanted > 0 and trained:
+        extra = np.random.default_rng([seed, 1])
+        chosen = sorted(extra.choice(len(trained), min(wanted, len(trained)),
+                                     replace=False))
+        clicks += _clicks_on([trained[k] for k in chosen], frames_per_scene, clicks_per_frame,
+                             extra, frames, training=True)
     targets = []
     for scene in clutter:
         objects = {o.instance_id: o for o in scene.meta.objects}
@@ -164,10 +195,30 @@ class LandingResult:
         model: The model's name.
         outcomes: ``(clicks, targets)`` index into :data:`OUTCOMES`; -1 where the target
             does not show the clicked category (not scored).
+        masked_outcomes: The same for the best match searched over the target's object
+            pixels only (None if not searched).
     """
 
     model: str
     outcomes: np.ndarray
+    masked_outcomes: np.ndarray | None = None
+
+    def subset(self, clicks: np.ndarray, pairs: np.ndarray | None = None,
+               masked: bool = False) -> LandingResult:
+        """The result on some clicks (and pairs) only, of one search.
+
+        Args:
+            clicks: ``bool (clicks,)``: the clicks kept (rows).
+            pairs: Optional ``bool (clicks, targets)``: matches outside it are not scored.
+            masked: Take the object-pixel search's outcomes.
+        """
+        source = self.masked_outcomes if masked else self.outcomes
+        if source is None:
+            raise ValueError(f"{self.model}: no object-pixel search was run")
+        out = source.copy()
+        if pairs is not None:
+            out[~np.asarray(pairs, dtype=bool)] = -1
+        return LandingResult(self.model, out[np.asarray(clicks, dtype=bool)])
 
     @property
     def totals(self) -> np.ndarray:
@@ -190,10 +241,25 @@ class LandingResult:
                 "category": rate, "category_ci95": [low, high], **shares}
 
 
+def nearest_pixel(squared: torch.Tensor, region: np.ndarray | None = None
+                  ) -> tuple[int, int] | None:
+    """``(u, v)`` of the smallest of ``(H, W)`` squared distances (the first on ties, as
+    :func:`cadon_viz.model.infer.best_match` picks it), searched within ``bool (H, W)``
+    ``region`` if given; None for an empty region."""
+    dist = squared.numpy()
+    if region is not None:
+        if not region.any():
+            return None
+        dist = np.where(region, dist, np.inf)
+    flat = int(np.argmin(dist))
+    return flat % dist.shape[1], flat // dist.shape[1]
+
+
 def landing(describe: Callable[[np.ndarray], torch.Tensor], name: str, clicks: list[Click],
             targets: list[Target], frames: Mapping[tuple[str, int], Frame],
             progress: Callable[[Iterable], Iterable] = iter) -> LandingResult:
-    """Matches every click into every target of its category and sorts where it landed.
+    """Matches every click into every target of its category and sorts where it landed,
+    for the search over the whole target and over its object pixels (instance mask > 0).
 
     Args:
         describe: ``uint8 (H, W, 3)`` image -> ``(1, D, H, W)`` descriptors.
@@ -205,7 +271,9 @@ def landing(describe: Callable[[np.ndarray], torch.Tensor], name: str, clicks: l
         return describe(frames[key].rgb())[0].float().cpu()
 
     target_desc = [desc((t.scene, t.frame)) for t in targets]
+    on_objects = [np.asarray(t.instance_mask) > 0 for t in targets]
     out = np.full((len(clicks), len(targets)), -1, dtype=np.int8)
+    masked = out.copy()
     by_source: dict[tuple[str, int], list[int]] = {}
     for i, c in enumerate(clicks):
         by_source.setdefault((c.scene, c.frame), []).append(i)
@@ -217,10 +285,14 @@ def landing(describe: Callable[[np.ndarray], torch.Tensor], name: str, clicks: l
             for j, target in enumerate(targets):
                 if click.clicked.category not in target.shows:
                     continue
-                (u, v), _ = best_match(query, target_desc[j])
-                landed = outcome(target.instance_mask[v, u], target.objects, click.clicked)
-                out[i, j] = OUTCOMES.index(landed)
-    return LandingResult(name, out)
+                squared = squared_distance_image(query, target_desc[j])
+                for codes, region in ((out, None), (masked, on_objects[j])):
+                    uv = nearest_pixel(squared, region)
+                    if uv is not None:
+                        landed = outcome(target.instance_mask[uv[1], uv[0]], target.objects,
+                                         click.clicked)
+                        codes[i, j] = OUTCOMES.index(landed)
+    return LandingResult(name, out, masked)
 
 
 def paired_table(results: Sequence[LandingResult], reference: str,
