@@ -50,7 +50,7 @@ def main(data: Path, out: Path = Path("docs/images/clutter_pairs.png"), variant:
         axes[r, 1].set_title("B with pasted objects", fontsize=8)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(out, dpi=110)
+    fig.savefig(out, dpi=80)
     print(out)
 
 
