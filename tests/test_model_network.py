@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 
 import pytest
@@ -87,3 +88,51 @@ def test_bad_weight_files_are_named(tmp_path):
     torch.save(torchvision.models.resnet34(weights=None).state_dict(), wrong)
     with pytest.raises(ValueError, match="r34.pth"):
         DenseObjectNet(NetworkConfig(backbone="resnet18", weights_path=wrong))
+
+
+# --------------------------------------------------------------------------- norm and decoder
+
+
+def test_fpn_decoder_gives_stride_8_features_and_full_size_descriptors():
+    from cadon_viz.model.network import PyramidDecoder
+
+    net = DenseObjectNet(NetworkConfig(backbone="resnet18", descriptor_dim=7, imagenet=False,
+                                       decoder="fpn")).eval()
+    images = torch.rand(2, 3, 120, 160)
+    with torch.no_grad():
+        assert net.features(images).shape == (2, 7, 15, 20)
+        assert net(images).shape == (2, 7, 120, 160)
+    assert isinstance(net.decoder, PyramidDecoder)
+    strides = [m.stride for m in net.layer4.modules() if isinstance(m, torch.nn.Conv2d)]
+    assert (2, 2) in strides  # the plain ResNet keeps its strides
+
+
+def test_group_norm_replaces_every_batch_norm_and_trains_at_batch_one():
+    net = DenseObjectNet(NetworkConfig(backbone="resnet18", imagenet=False, norm="group"))
+    kinds = {type(m).__name__ for m in net.modules()}
+    assert "BatchNorm2d" not in kinds and "GroupNorm" in kinds
+    out = net.train()(torch.rand(1, 3, 40, 48))
+    out.square().mean().backward()
+    assert all(p.grad is not None for p in net.head.parameters())
+
+
+def test_imagenet_weights_load_into_the_group_norm_network(tmp_path):
+    from torchvision import models
+
+    reference = models.resnet18(weights=None)
+    path = tmp_path / "resnet18.pth"
+    torch.save(reference.state_dict(), path)
+    net = DenseObjectNet(NetworkConfig(backbone="resnet18", imagenet=True, weights_path=path,
+                                       norm="group"))
+    assert net.init_source == str(path)
+    assert torch.equal(net.stem[0].weight, reference.conv1.weight)
+    assert torch.equal(net.stem[1].weight, reference.bn1.weight)  # affine weights carried
+
+
+def test_a_saved_fpn_group_norm_network_is_rebuilt_as_it_was():
+    from cadon_viz.model.infer import network_config_from_dict
+
+    config = NetworkConfig(backbone="resnet18", imagenet=False, norm="group", decoder="fpn")
+    rebuilt = network_config_from_dict(dataclasses.asdict(config))
+    assert (rebuilt.norm, rebuilt.decoder) == ("group", "fpn")
+    assert network_config_from_dict({"backbone": "resnet18"}).decoder == "dilated"

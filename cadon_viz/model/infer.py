@@ -31,6 +31,8 @@ def network_config_from_dict(data: dict[str, Any]) -> NetworkConfig:
         descriptor_dim=int(data.get("descriptor_dim", 5)),
         imagenet=False,
         weights_path=None,
+        norm=data.get("norm", "batch"),
+        decoder=data.get("decoder", "dilated"),
     )
 
 
