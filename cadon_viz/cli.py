@@ -41,6 +41,8 @@ COMMANDS: dict[str, Any] = {
     "train": "cadon_viz.train.commands:train",
     "report": "cadon_viz.eval.commands:report",
     "ship": "cadon_viz.model.commands:ship",
+    "import-bop": "cadon_viz.bop.commands:import_bop",
+    "export-bop": "cadon_viz.bop.commands:export_bop",
 }
 
 LABEL_COMMANDS: dict[str, Any] = {
