@@ -1,7 +1,8 @@
 """The app's shared caches: decoded frames and descriptor images, each under its own lock.
 
-A frame is read from disk once when first selected; descriptor images are
-computed once per (frame, model). Clicks only read these caches.
+A frame is read from disk once when first selected; descriptor images, and
+their colours (:mod:`cadon_viz.viz.descriptor_colours`), are computed once per
+(frame, model). Clicks only read these caches.
 """
 
 from __future__ import annotations
@@ -14,7 +15,9 @@ import numpy as np
 import torch
 
 from cadon_viz.data.scene import Dataset
+from cadon_viz.viz.descriptor_colours import apply_projection
 from cadon_viz.viz.models import NamedModel
+from cadon_viz.viz.projections import ProjectionStore
 
 FrameKey = tuple[str, int]  # (scene name, frame index)
 
@@ -105,10 +108,11 @@ class FrameCache:
 
 class DescriptorCache:
     """``(D, H, W)`` float32 CPU descriptor images per (frame, model name), each with a
-    half-resolution copy for drawing heatmaps.
+    half-resolution copy for drawing heatmaps, and their descriptor colours.
 
     ``get`` runs the network on a miss; ``peek`` never does (the click path
-    uses only ``peek`` and ``peek_small``).
+    uses only ``peek``, ``peek_small`` and ``peek_colours``). Each model's colour
+    projection is in :attr:`projections`.
     """
 
     def __init__(self, frames: FrameCache, models: list[NamedModel], capacity: int = 96,
@@ -117,6 +121,9 @@ class DescriptorCache:
         self.models = {m.name: m for m in models}
         self._lru = _LRU(capacity)
         self._indices = _LRU(index_capacity)  # about 8 (D + 1) bytes a pixel each
+        self._colours = _LRU(capacity)
+        self._mesh_colours = _LRU(16)
+        self.projections = ProjectionStore(frames.dataset, models)
         self.computed = 0  # network runs so far, for tests
 
     def get(self, key: FrameKey, model: str) -> torch.Tensor:
@@ -142,13 +149,47 @@ class DescriptorCache:
         """The nearest-neighbour index of the descriptors (see :meth:`warm`), or None."""
         return self._indices.peek((key, model))
 
+    def colours(self, key: FrameKey, model: str) -> np.ndarray:
+        """``uint8 (H, W, 3)`` descriptor colours of a frame (computes what is missing:
+        descriptors, the model's projection)."""
+        def compute() -> np.ndarray:
+            return apply_projection(self.projections.get(model), self.get(key, model))
+
+        return self._colours.get_or_compute((key, model), compute)
+
+    def peek_colours(self, key: FrameKey, model: str) -> np.ndarray | None:
+        """The frame's descriptor colours if they are computed (never computes)."""
+        return self._colours.peek((key, model))
+
+    def mesh_colours(self, scene: str, model: str, vertices: np.ndarray,
+                     most_frames: int = 30) -> np.ndarray:
+        """``float (V, 3)`` descriptor colours of a scene's mesh vertices, averaged over
+        up to ``most_frames`` of its frames that see each vertex (kept per mesh)."""
+        from cadon_viz.data.scene import evenly_spaced
+        from cadon_viz.recon.vertex_colours import View, fuse_vertex_colours
+
+        def compute() -> np.ndarray:
+            frames = evenly_spaced(self.frames.dataset.scene(scene).frames, most_frames)
+            views = []
+            for frame in frames:
+                rec = self.frames.get((scene, frame.index))
+                views.append(View(self.colours(rec.key, model), rec.depth, rec.K,
+                                  rec.T_world_camera))
+            return fuse_vertex_colours(vertices, views)[0]
+
+        return self._mesh_colours.get_or_compute((scene, model, len(vertices)), compute)
+
     def warm(self, keys: list[FrameKey]) -> None:
-        """Computes every model's descriptors for these frames and a nearest-neighbour index
-        over their pixels (selection time, not click)."""
+        """Computes every model's descriptors for these frames, their colours and a
+        nearest-neighbour index over their pixels (selection time, not click)."""
         for key in keys:
             for name in self.models:
                 desc = self.get(key, name)
                 self._indices.get_or_compute((key, name), lambda d=desc: pixel_index(d))
+                try:
+                    self.colours(key, name)
+                except Exception as e:  # noqa: BLE001 - matching works without colours
+                    self.projections.errors[name] = f"{type(e).__name__}: {e}"
 
 
 def pixel_index(descriptors: torch.Tensor):

@@ -31,11 +31,14 @@ class NamedModel:
         name: Short unique label (e.g. ``don`` or ``don-soft``).
         model: The describer.
         kernel: Heatmap kernel: ``exp(-d / kernel)``, in descriptor units.
+        path: The checkpoint's stem (beside it lives the descriptor-colour projection,
+            :mod:`cadon_viz.viz.projections`), None for in-memory models.
     """
 
     name: str
     model: Describer
     kernel: float = 0.25
+    path: Path | None = None
 
 
 class PositionModel:
@@ -87,6 +90,7 @@ def load_models(paths: list[Path], device: str | None = None) -> list[NamedModel
     Raises:
         FileNotFoundError / ValueError: from the checkpoint loader, naming the path.
     """
+    from cadon_viz.model.checkpoint import resolve_model_path
     from cadon_viz.model.infer import DescriptorModel
 
     out: list[NamedModel] = []
@@ -98,5 +102,6 @@ def load_models(paths: list[Path], device: str | None = None) -> list[NamedModel
         while name in seen:
             name, i = f"{base}-{i}", i + 1
         seen.add(name)
-        out.append(NamedModel(name, model, kernel=float(model.meta.get("kernel", 0.25))))
+        out.append(NamedModel(name, model, kernel=float(model.meta.get("kernel", 0.25)),
+                              path=resolve_model_path(Path(path))))
     return out
