@@ -3,7 +3,8 @@ no tests): box models as PLY, images rendered by casting one ray per pixel.
 
 Scene 1 shows object 1 alone (single-object, no camera poses in scene_camera.json,
 depth_scale 0.1); scene 2 shows objects 1 and 2 (multi-object, cam_R_w2c/cam_t_w2c
-given, depth_scale 1). Three images of 64x48 each, image ids 0, 5, 10.
+given, depth_scale 1); scene 3 object 1 alone again from mirrored viewpoints (so
+single-object pairs exist). Three images of 64x48 each, image ids 0, 5, 10.
 """
 
 from __future__ import annotations
@@ -122,12 +123,14 @@ def _row(R: np.ndarray) -> list[float]:
 
 
 def write_scene(root: Path, split: str, scene_id: int, objects: tuple[int, ...],
-                depth_scale: float, with_w2c: bool) -> SceneTruth:
+                depth_scale: float, with_w2c: bool, mirror: bool = False) -> SceneTruth:
     folder = root / split / f"{scene_id:06d}"
     for sub in ("rgb", "depth", "mask_visib"):
         (folder / sub).mkdir(parents=True, exist_ok=True)
     cameras, gts, infos, poses = {}, {}, {}, {}
     for im_id, eye in zip(IMAGE_IDS, EYES, strict=True):
+        if mirror:
+            eye = eye * np.array([-1.0, 1.0, 1.0])
         T_wc = look_at(eye, np.array([0.0, 0.0, 0.05]))
         poses[im_id] = T_wc
         rgb, depth, owner = render(T_wc, objects)
@@ -170,7 +173,8 @@ def write_bop_fixture(root: Path, split: str = "test", multi_w2c: bool = True
                              "size_x": 2 * h[0], "size_y": 2 * h[1], "size_z": 2 * h[2]}
     (models / "models_info.json").write_text(json.dumps(info))
     return {1: write_scene(root, split, 1, (1,), 0.1, False),
-            2: write_scene(root, split, 2, (1, 2), 1.0, multi_w2c)}
+            2: write_scene(root, split, 2, (1, 2), 1.0, multi_w2c),
+            3: write_scene(root, split, 3, (1,), 1.0, True, mirror=True)}
 
 
 def project_mm(points_mm: np.ndarray, T_camera_object: np.ndarray) -> np.ndarray:
