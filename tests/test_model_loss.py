@@ -98,3 +98,41 @@ def test_total_loss_sums_scaled_terms_and_survives_empty_terms():
     only_empty, _ = total_loss(desc, (empty,))
     only_empty.backward()  # still part of the graph
     assert desc.grad is not None
+
+
+# --------------------------------------------------------------------------- distributional loss
+
+
+def test_softmax_match_loss_is_low_at_the_true_cell_and_high_elsewhere():
+    from cadon_viz.model.loss import softmax_match_loss
+
+    descriptors = torch.zeros(2, 2, 16, 16)  # image 1: 2x2 cells of 8 px
+    descriptors[1, 0, 8:, :8] = 3.0  # cell (row 1, col 0) of image 1 differs
+    d_a = torch.tensor([[3.0, 0.0]])
+    index_b = torch.tensor([1])
+    right = softmax_match_loss(d_a, descriptors, index_b, torch.tensor([[2.0, 12.0]]))
+    wrong = softmax_match_loss(d_a, descriptors, index_b, torch.tensor([[12.0, 2.0]]))
+    assert right < 0.01 < 5.0 < wrong
+
+
+def test_softmax_term_trains_the_descriptors():
+    from cadon_viz.model.loss import PairTerm, term_loss
+
+    descriptors = torch.randn(2, 4, 16, 24, requires_grad=True)
+    term = PairTerm("match", "softmax", torch.tensor([0, 0]), torch.tensor([[1.0, 1.0],
+                    [5.0, 9.0]]), torch.tensor([1, 1]), torch.tensor([[3.0, 2.0], [20.0, 12.0]]))
+    loss = term_loss(descriptors, term)
+    loss.backward()
+    assert loss > 0 and descriptors.grad[1].abs().sum() > 0
+    empty = PairTerm("match", "softmax", torch.zeros(0, dtype=torch.long), torch.zeros(0, 2),
+                     torch.zeros(0, dtype=torch.long), torch.zeros(0, 2))
+    assert term_loss(descriptors, empty) == 0
+
+
+def test_loss_config_refuses_what_it_does_not_know():
+    from cadon_viz.model.loss import LossConfig
+
+    with pytest.raises(ValueError, match="--loss.match"):
+        LossConfig(match="cosine")
+    with pytest.raises(ValueError, match="--loss.temperature"):
+        LossConfig(temperature=0)

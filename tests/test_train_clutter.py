@@ -201,3 +201,14 @@ def test_a_clutter_run_trains_and_records_its_recipe(spheres, tmp_path):
     meta = json.loads((tmp_path / "run" / "model.json").read_text())
     assert meta["train"]["clutter"]["synthetic"] == 0.5
     assert meta["train"]["clutter"]["background_margin"] == 1.0
+
+
+def test_the_softmax_match_loss_reaches_the_batch_and_trains(spheres, tmp_path):
+    from cadon_viz.model.loss import LossConfig
+
+    config = dataclasses.replace(BASE, clutter=ClutterConfig(), loss=LossConfig("softmax", 0.5))
+    batch = sampler_for(spheres, config=config).sample(0, step_random(0, 0, 0, CPU))
+    match = next(t for t in batch.terms if t.name == "match")
+    assert match.kind == "softmax" and match.temperature == 0.5
+    result = run_training(spheres.root, tmp_path / "run", "don", config, progress=False)
+    assert np.isfinite(result.final_loss)

@@ -11,6 +11,11 @@ The Dense Object Nets loss is a sum of terms, each over a set of pixel pairs:
 A :class:`PairTerm` names pixels in a batch of descriptor images (any two
 images, so class-aware variants can push apart descriptors of different
 objects) and may carry a per-pair weight (a confidence ``c`` in ``[0, 1]``).
+
+``LossConfig(match="softmax")`` replaces the L2 match term by the pixelwise distributional
+loss: for each match, a softmax over every cell of B's descriptor image at the network's
+stride (8) of ``-||d_a - d||^2 / temperature``, and the cross-entropy of the cell that holds
+the true match. It pulls the match together and pushes the rest of the image away at once.
 """
 
 from __future__ import annotations
@@ -19,10 +24,32 @@ from dataclasses import dataclass
 from typing import Literal
 
 import torch
+import torch.nn.functional as F
 
 Normalise = Literal["hard", "all"]
 DEFAULT_MARGIN = 0.5
+SOFTMAX_STRIDE = 8
 _EPS = 1e-12
+
+
+@dataclass(frozen=True)
+class LossConfig:
+    """Which match loss a run trains with.
+
+    Attributes:
+        match: ``l2`` (the paper's ``mean ||d_a - d_b||^2``) or ``softmax`` (the pixelwise
+            distributional loss over the target image at stride 8).
+        temperature: Softmax temperature of ``softmax``.
+    """
+
+    match: Literal["l2", "softmax"] = "l2"
+    temperature: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.match not in ("l2", "softmax"):
+            raise ValueError(f"--loss.match must be l2 or softmax, got {self.match!r}")
+        if not self.temperature > 0:
+            raise ValueError(f"--loss.temperature must be positive, got {self.temperature}")
 
 
 def descriptor_distance(d_a: torch.Tensor, d_b: torch.Tensor) -> torch.Tensor:
@@ -84,6 +111,34 @@ def nonmatch_loss(
     return squared.sum() / counted.sum().clamp_min(1).to(squared.dtype)
 
 
+def softmax_match_loss(
+    d_a: torch.Tensor, descriptors: torch.Tensor, index_b: torch.Tensor, uv_b: torch.Tensor,
+    temperature: float = 1.0, stride: int = SOFTMAX_STRIDE,
+) -> torch.Tensor:
+    """Cross-entropy of the true match's cell under a softmax over all of B's cells.
+
+    Args:
+        d_a: ``(N, D)`` descriptors of the match pixels in A.
+        descriptors: ``(B, D, H, W)`` the batch's descriptor images.
+        index_b: ``(N,)`` image of each match's pixel in B.
+        uv_b: ``(N, 2)`` the match's pixel in B.
+        temperature: Softmax temperature.
+        stride: Cell size in pixels (average-pooled descriptors).
+
+    Returns:
+        The mean cross-entropy (0 for no match).
+    """
+    if d_a.shape[0] == 0:
+        return descriptors.sum() * 0.0
+    pooled = F.avg_pool2d(descriptors, stride, ceil_mode=True)  # (B, D, h, w)
+    _, _, h, w = pooled.shape
+    cells = pooled.flatten(2)[index_b.long()]  # (N, D, h*w)
+    logits = -((d_a[:, :, None] - cells) ** 2).sum(1) / temperature
+    row = torch.div(uv_b[:, 1].round(), stride, rounding_mode="floor").long().clamp(0, h - 1)
+    col = torch.div(uv_b[:, 0].round(), stride, rounding_mode="floor").long().clamp(0, w - 1)
+    return F.cross_entropy(logits, row * w + col)
+
+
 def gather_descriptors(
     descriptors: torch.Tensor, image_index: torch.Tensor, uv: torch.Tensor
 ) -> torch.Tensor:
@@ -125,7 +180,8 @@ class PairTerm:
 
     Attributes:
         name: Label for logs, e.g. ``match`` or ``nonmatch_background``.
-        kind: ``match`` pulls the pairs together, ``nonmatch`` pushes them apart.
+        kind: ``match`` pulls the pairs together, ``nonmatch`` pushes them apart,
+            ``softmax`` is the distributional match loss (see :func:`softmax_match_loss`).
         index_a: ``(N,)`` long, image of the first pixel of each pair.
         uv_a: ``(N, 2)`` first pixel.
         index_b: ``(N,)`` long, image of the second pixel.
@@ -134,10 +190,11 @@ class PairTerm:
         scale: Multiplier of this term in the total loss.
         normalise: What a non-match term divides by (see :func:`nonmatch_loss`).
         margin: This term's hinge margin (None: the run's margin).
+        temperature: Softmax temperature of a ``softmax`` term.
     """
 
     name: str
-    kind: Literal["match", "nonmatch"]
+    kind: Literal["match", "nonmatch", "softmax"]
     index_a: torch.Tensor
     uv_a: torch.Tensor
     index_b: torch.Tensor
@@ -146,6 +203,7 @@ class PairTerm:
     scale: float = 1.0
     normalise: Normalise = "hard"
     margin: float | None = None
+    temperature: float = 1.0
 
     def __len__(self) -> int:
         return int(self.uv_a.shape[0])
@@ -156,6 +214,8 @@ def term_loss(
 ) -> torch.Tensor:
     """Unscaled loss of one :class:`PairTerm` on ``(B, D, H, W)`` descriptors."""
     d_a = gather_descriptors(descriptors, term.index_a, term.uv_a)
+    if term.kind == "softmax":
+        return softmax_match_loss(d_a, descriptors, term.index_b, term.uv_b, term.temperature)
     d_b = gather_descriptors(descriptors, term.index_b, term.uv_b)
     if term.kind == "match":
         return match_loss(d_a, d_b, term.weight)

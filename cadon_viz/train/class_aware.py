@@ -143,7 +143,7 @@ class HardSampler(DonSampler):
         )
         same = torch.as_tensor(~cross, device=self.device)
         p = len(chosen)
-        terms = tuple(_filter_terms(don_terms(corr, self.background_margin), same))
+        terms = tuple(_filter_terms(don_terms(corr, self.background_margin, self.loss), same))
         across = object_pixel_pairs(masks_a, masks_b, self.cross_pairs, random.device)
         across = _keep_pairs(across, torch.as_tensor(cross, device=self.device))
         terms += (PairTerm("nonmatch_cross_class", "nonmatch", across.pair, across.uv_a,
@@ -225,7 +225,7 @@ class SoftSampler(DonSampler):
             "negative_weight": weights.tolist(),
         }
         groups = (2 * p, p) if self.separate_negatives else None
-        terms = (*don_terms(corr, self.background_margin), negative)
+        terms = (*don_terms(corr, self.background_margin, self.loss), negative)
         return Batch(torch.cat([images_a, images_b, images_n]),
                      torch.cat([masks_a, masks_b, masks_n]), terms, info, groups)
 

@@ -15,6 +15,7 @@ from typing import Any, Literal
 from cadon_viz.errors import OptionError, at_least
 from cadon_viz.model.augment import AugmentConfig
 from cadon_viz.model.correspondences import SamplingConfig
+from cadon_viz.model.loss import LossConfig
 from cadon_viz.model.network import NetworkConfig
 from cadon_viz.train.graph_setup import ClassAwareConfig
 
@@ -84,6 +85,7 @@ class TrainConfig:
         sampling: Correspondence counts and tests.
         augmentation: Augmentation strengths.
         clutter: Synthetic clutter pairs and the background margin (off by default).
+        loss: The match loss (the paper's L2 by default, or the distributional softmax).
     """
 
     iterations: int = 3500
@@ -109,6 +111,7 @@ class TrainConfig:
     sampling: SamplingConfig = field(default_factory=SamplingConfig)
     augmentation: AugmentConfig = field(default_factory=AugmentConfig)
     clutter: ClutterConfig = field(default_factory=ClutterConfig)
+    loss: LossConfig = field(default_factory=LossConfig)
 
     def __post_init__(self) -> None:
         """Raises :class:`OptionError` (a ValueError) naming the option out of range."""
@@ -164,7 +167,8 @@ RESUME_KEYS = ("variant", "dataset", "network.backbone", "network.descriptor_dim
                "class_aware.soft_warmup", "class_aware.soft_normalise",
                "class_aware.separate_negatives", "clutter.synthetic", "clutter.objects",
                "clutter.into", "clutter.pasted_nonmatches", "clutter.background_margin",
-               "augment", "augmentation.*", "sampling.*", "class_aware.*", "clutter.*")
+               "augment", "augmentation.*", "sampling.*", "class_aware.*", "clutter.*", "loss.*",
+               "network.norm", "network.decoder")
 
 # settings under a ``.*`` key that do not change what is trained
 RESUME_IGNORED = ("class_aware.featuriser_weights",)

@@ -11,6 +11,7 @@ drawn had it never stopped.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import logging
 import math
 from dataclasses import dataclass
@@ -19,11 +20,13 @@ from typing import Any
 
 import torch
 
-from cadon_viz.data import Dataset
+from cadon_viz.data import Dataset, layout
+from cadon_viz.errors import OptionError, UserError
 from cadon_viz.model.checkpoint import (
     CheckpointError,
     latest_checkpoint,
     load_checkpoint,
+    non_finite,
     prune_checkpoints,
     save_checkpoint,
     step_stem,
@@ -33,9 +36,79 @@ from cadon_viz.model.network import DenseObjectNet
 from cadon_viz.train import distributed
 from cadon_viz.train.config import DEFAULT_CONFIG, TrainConfig, resume_conflicts
 from cadon_viz.train.logging import TrainLogger
-from cadon_viz.train.variants import Batch, VariantContext, make_variant, step_random
+from cadon_viz.train.variants import (
+    Batch,
+    VariantContext,
+    make_variant,
+    step_random,
+    training_scenes,
+)
 
 log = logging.getLogger(__name__)
+
+# a run whose first steps (this many, or all of a shorter run) found no match stops
+ZERO_MATCH_STEPS = 20
+
+
+class TrainingError(UserError):
+    """Training cannot go on: its loss left the finite numbers, or its data gives no match."""
+
+
+class _NonFiniteLoss(Exception):
+    """Raised by :func:`train_step` before the backward pass of a NaN or infinite loss."""
+
+    def __init__(self, value: float):
+        self.value = value
+        super().__init__(value)
+
+
+def check_device(device: str | None) -> None:
+    """Raises :class:`OptionError` for ``--device`` naming a device this machine lacks.
+
+    Args:
+        device: ``cpu``, ``cuda``, ``cuda:1``, ... (None: chosen automatically).
+    """
+    if device is None:
+        return
+    try:
+        parsed = torch.device(device)
+    except (RuntimeError, ValueError):
+        raise OptionError("--device", f"{device!r} is not a torch device (cpu, cuda, cuda:1, "
+                                      f"mps, ...)") from None
+    if parsed.type == "cuda":
+        count = torch.cuda.device_count() if torch.cuda.is_available() else 0
+        if count == 0:
+            raise OptionError("--device", f"{device}: this machine has no usable CUDA GPU "
+                                          f"(use --device cpu, or leave it out)")
+        if parsed.index is not None and parsed.index >= count:
+            raise OptionError("--device", f"{device}: this machine has {count} CUDA GPU(s) "
+                                          f"(cuda:0 to cuda:{count - 1})")
+    elif parsed.type == "mps" and not torch.backends.mps.is_available():
+        raise OptionError("--device", "mps: this machine has no usable MPS device")
+
+
+def dataset_fingerprint(dataset: Dataset) -> str:
+    """A short, stable description of the training data a run is trained on.
+
+    Hashes, per training sequence (sorted by name), its name and the bytes of its
+    ``pose_data.yaml``, ``camera_info.yaml`` and ``scene.yaml``: cheap (no image is read),
+    the same for a copied or moved dataset, and different for other scenes, frames,
+    poses or intrinsics.
+
+    Returns:
+        e.g. ``"3 sequences, 36 frames, sha256 1a2b3c4d5e6f"``.
+    """
+    digest = hashlib.sha256()
+    scenes = sorted(training_scenes(dataset), key=lambda scene: scene.name)
+    frames = 0
+    for scene in scenes:
+        digest.update(scene.name.encode("utf-8") + b"\0")
+        for path in (layout.pose_data_path(scene.path), layout.camera_info_path(scene.path),
+                     layout.scene_meta_path(scene.path)):
+            data = path.read_bytes() if path.is_file() else b""
+            digest.update(len(data).to_bytes(8, "little") + data)
+        frames += len(scene.poses)
+    return f"{len(scenes)} sequences, {frames} frames, sha256 {digest.hexdigest()[:12]}"
 
 
 @dataclass(frozen=True)
@@ -76,43 +149,60 @@ def make_optimizer(network: torch.nn.Module, config: TrainConfig):
     return optimizer, schedule
 
 
-def train_step(model, optimizer, batch: Batch, margin: float):
-    """One optimizer step; returns ``(loss, parts, descriptors)`` (detached parts)."""
+def train_step(model, optimizer, batch: Batch, margin: float,
+               finite_check: distributed.DistInfo | None = None):
+    """One optimizer step; returns ``(loss, parts, descriptors)`` (detached parts).
+
+    Args:
+        model: The (possibly DDP-wrapped) network.
+        optimizer: Its optimizer.
+        batch: The step's images and loss terms.
+        margin: Non-match hinge margin.
+        finite_check: When given, the loss is checked (over every rank of this process
+            group) before the backward pass, and a NaN or infinite one raises
+            ``_NonFiniteLoss`` with the weights left as they were.
+    """
     if batch.groups is None:
         descriptors = model(batch.images)
     else:  # one forward pass per group: BatchNorm statistics per group
         descriptors = torch.cat([model(x) for x in batch.images.split(list(batch.groups))])
     loss, parts = total_loss(descriptors, batch.terms, margin)
+    if finite_check is not None:
+        value = float(distributed.mean_over_ranks(loss, finite_check))
+        if not math.isfinite(value):
+            raise _NonFiniteLoss(value)
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
     optimizer.step()
     return loss.detach(), parts, descriptors
 
 
-def _meta(config: TrainConfig, variant: str, dataset: Path, step: int, **extra) -> dict:
+def _meta(config: TrainConfig, variant: str, dataset: Path, fingerprint: str, step: int,
+          **extra) -> dict:
     return {
         "step": step,
         "variant": variant,
         "data": str(dataset),
+        "dataset": fingerprint,
         "network": dataclasses.asdict(config.network) | {"weights_path": None},
         "train": config.to_dict(),
         **extra,
     }
 
 
-def _resume(run_dir: Path, network, optimizer, schedule, config: TrainConfig) -> int:
+def _resume(run_dir: Path, network, optimizer, schedule, config: TrainConfig,
+            variant: str, fingerprint: str) -> int:
     stem = latest_checkpoint(run_dir)
     if stem is None:
         return 0
     weights, meta, opt_state = load_checkpoint(stem, with_optimizer=True)
-    saved = meta.get("network", {})
-    for key in ("backbone", "descriptor_dim"):
-        if saved.get(key) != getattr(config.network, key):
-            raise CheckpointError(
-                f"{stem}.json: run was started with {key}={saved.get(key)!r}, not "
-                f"{getattr(config.network, key)!r}; choose another --out to start afresh"
-            )
-    changed = resume_conflicts(meta.get("train", {}), config.to_dict())
+    saved = dict(meta.get("train", {}))
+    saved.setdefault("network", meta.get("network", {}))  # an older run's record
+    for key in ("variant", "dataset"):  # not recorded by older runs: not compared
+        if key in meta:
+            saved[key] = meta[key]
+    current = config.to_dict() | {"variant": variant, "dataset": fingerprint}
+    changed = resume_conflicts(saved, current)
     if changed:
         raise CheckpointError(
             f"{stem}.json: the run was started with other training settings "
@@ -123,6 +213,42 @@ def _resume(run_dir: Path, network, optimizer, schedule, config: TrainConfig) ->
     schedule.load_state_dict(meta["scheduler"])
     log.info("resumed from %s (step %d)", stem, meta["step"])
     return int(meta["step"])
+
+
+def _any_match(batch: Batch, info: distributed.DistInfo) -> bool:
+    """Whether any process's batch holds a match pair (every rank gets the same answer)."""
+    count = sum(len(term) for term in batch.terms if term.kind in ("match", "softmax"))
+    total = distributed.mean_over_ranks(torch.tensor(float(count), device=info.device), info)
+    return float(total) > 0
+
+
+def _no_matches(dataset: Path, steps: int) -> TrainingError:
+    return TrainingError(
+        f"{dataset}: the first {steps} training step(s) found no match between their two "
+        f"frames, so the network would learn nothing; most likely the depth PNGs are not in "
+        f"millimetres (e.g. metres stored as uint16), or camera_info.yaml or the poses are "
+        f"wrong: run `cadon-viz check {dataset}`")
+
+
+def _diverged(out: Path, step: int, problem: str, config: TrainConfig) -> TrainingError:
+    kept = latest_checkpoint(out)
+    where = (f"the last finite checkpoint {kept} is kept" if kept is not None
+             else "no checkpoint was written before it")
+    return TrainingError(
+        f"{out}: training stopped at step {step}: {problem}; {where} and nothing after it "
+        f"was saved; try a lower --lr (now {config.lr}) in another --out")
+
+
+def _check_weights(network, out: Path, step: int, config: TrainConfig,
+                   info: distributed.DistInfo) -> None:
+    """Raises :class:`TrainingError` before a checkpoint of non-finite weights is written."""
+    bad = non_finite(network.state_dict())
+    flag = distributed.mean_over_ranks(
+        torch.tensor(0.0 if bad is None else 1.0, device=info.device), info)
+    if float(flag) > 0:
+        problem = (f"weight tensor {bad[0]!r} holds NaN or inf ({bad[1]} of {bad[2]} values)"
+                   if bad is not None else "another process's weights hold NaN or inf")
+        raise _diverged(out, step, problem, config)
 
 
 def run_training(
@@ -147,14 +273,16 @@ def run_training(
     """
     from tqdm import tqdm
 
+    check_device(config.device)
     info = distributed.setup(config.device)
     out = Path(out)
     try:
         ds = Dataset.open(dataset)
+        fingerprint = dataset_fingerprint(ds)
         torch.manual_seed(config.seed)  # identical initialisation on every rank
         network = DenseObjectNet(config.network).to(info.device)
         optimizer, schedule = make_optimizer(network, config)
-        start = _resume(out, network, optimizer, schedule, config)
+        start = _resume(out, network, optimizer, schedule, config, variant, fingerprint)
         distributed.barrier(info)  # nobody writes before everyone has read
         model = distributed.wrap(network, info)
         out.mkdir(parents=True, exist_ok=True)
@@ -167,12 +295,23 @@ def run_training(
         window: list[torch.Tensor] = []
         first_loss = final_loss = math.nan
         model.train()
+        matched = False  # whether any of this invocation's steps found a match
+        watch = min(ZERO_MATCH_STEPS, config.iterations - start)
         for step in range(start, config.iterations):
             batch = sampler.sample(step, step_random(config.seed, step, info.rank, info.device))
-            loss, parts, descriptors = train_step(model, optimizer, batch, config.margin)
+            try:
+                loss, parts, descriptors = train_step(model, optimizer, batch, config.margin,
+                                                      finite_check=info)
+            except _NonFiniteLoss as e:
+                raise _diverged(out, step + 1, f"the loss is {e.value} (not finite)",
+                                config) from None
             schedule.step()
             window.append(loss)
             done = step + 1
+            if not matched and done - start <= watch:
+                matched = _any_match(batch, info)
+                if not matched and done - start == watch:
+                    raise _no_matches(dataset, watch)
             if done % config.log_every == 0 or done == config.iterations:
                 mean = float(torch.stack(window).mean())
                 first_loss = mean if math.isnan(first_loss) else first_loss
@@ -184,12 +323,14 @@ def run_training(
             if done % config.image_log_every == 0 or done == 1:
                 logger.images(done, batch.images, descriptors, batch.terms[0])
             bar.update(1)
+            if done % config.checkpoint_every == 0 or done == config.iterations:
+                _check_weights(network, out, done, config, info)
             if info.is_main and (done % config.checkpoint_every == 0
                                  or done == config.iterations):
                 save_checkpoint(
                     step_stem(out, done), network.state_dict(),
-                    _meta(config, variant, dataset, done, scheduler=schedule.state_dict(),
-                          metrics={"loss": final_loss}),
+                    _meta(config, variant, dataset, fingerprint, done,
+                          scheduler=schedule.state_dict(), metrics={"loss": final_loss}),
                     optimizer.state_dict(),
                 )
                 prune_checkpoints(out, config.keep_checkpoints)
@@ -199,7 +340,8 @@ def run_training(
         if info.is_main:
             save_checkpoint(
                 out / "model", network.state_dict(),
-                _meta(config, variant, dataset, final, metrics={"loss": final_loss}),
+                _meta(config, variant, dataset, fingerprint, final,
+                      metrics={"loss": final_loss}),
             )
         logger.close()
         distributed.barrier(info)

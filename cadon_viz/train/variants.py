@@ -30,7 +30,7 @@ import torch
 from cadon_viz.data import Dataset, DatasetError, Scene
 from cadon_viz.model.augment import augment_pairs
 from cadon_viz.model.correspondences import Correspondences, PixelPairs, sample_correspondences
-from cadon_viz.model.loss import PairTerm
+from cadon_viz.model.loss import LossConfig, PairTerm
 from cadon_viz.train.clutter import ClutterPairs, clutter_pairs
 from cadon_viz.train.config import TrainConfig
 from cadon_viz.train.frames import FrameStore, PairSampler
@@ -145,18 +145,22 @@ def _term(name: str, kind: str, pairs: PixelPairs, num_pairs: int) -> PairTerm:
     return PairTerm(name, kind, pairs.pair, pairs.uv_a, pairs.pair + num_pairs, pairs.uv_b)
 
 
-def don_terms(corr: Correspondences,
-              background_margin: float | None = None) -> tuple[PairTerm, ...]:
+def don_terms(corr: Correspondences, background_margin: float | None = None,
+              loss: LossConfig | None = None) -> tuple[PairTerm, ...]:
     """The three Dense Object Nets terms for images stacked as ``[A_0..A_p, B_0..B_p]``,
     plus the weighted pasted-object non-matches of a synthetic clutter batch.
 
     Args:
         corr: The batch's correspondences.
         background_margin: Margin of the background term (None: the run's margin).
+        loss: The match loss (None: L2; or the distributional softmax over B).
     """
     p = corr.num_pairs
+    match = _term("match", "match", corr.matches, p)
+    if loss is not None and loss.match == "softmax":
+        match = replace(match, kind="softmax", temperature=loss.temperature)
     terms = (
-        _term("match", "match", corr.matches, p),
+        match,
         _term("nonmatch_object", "nonmatch", corr.nonmatch_object, p),
         replace(_term("nonmatch_background", "nonmatch", corr.nonmatch_background, p),
                 margin=background_margin),
@@ -211,6 +215,7 @@ class DonSampler:
         )
         self.frames_per_scene = np.array([len(s.frames) for s in self.scenes])
         self.background_margin = cfg.clutter.background_margin
+        self.loss = cfg.loss
         self.last_clutter: ClutterPairs | None = None  # the last synthetic clutter batch
 
     def pasted_weight(self, anchor: int, donor: int) -> float:
@@ -267,7 +272,7 @@ class DonSampler:
         return Batch(
             images=torch.cat([images_a, images_b]),
             masks=torch.cat([masks_a, masks_b]),
-            terms=don_terms(corr, self.background_margin),
+            terms=don_terms(corr, self.background_margin, self.loss),
             info=info,
         )
 
