@@ -36,9 +36,10 @@ def train(
     import logging
 
     from cadon_viz.errors import writable_dir, writable_file
-    from cadon_viz.train.loop import run_training
+    from cadon_viz.train.loop import check_device, run_training
 
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    check_device(config.device)  # before the run folder is made
     writable_dir(out)  # every problem below is a UserError: one ERROR line (cadon_viz.cli)
     if rerun is not None:
         writable_file(rerun, "--rerun")
