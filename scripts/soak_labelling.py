@@ -9,9 +9,9 @@ seconds and then freed. At the end ``cadon-label export`` must hold every label 
 acknowledged as saved ("Saved #n: ..."), at the acknowledged position (or, where a later
 click's outcome is unknown because the server was killed, at that click's position).
 
-All traffic is to 127.0.0.1: the server binds it and the browsers abort any request to
-another host. Every loop and wait is bounded. The last line printed is a JSON summary;
-the exit status is 0 when every check passed.
+All traffic is to 127.0.0.1: the server binds it, and chromium sends any other host to a
+dead proxy on 127.0.0.1 (loopback bypasses proxies). Every loop and wait is bounded. The
+last line printed is a JSON summary; the exit status is 0 when every check passed.
 
 Run as root (for the tmpfs mount; without it the full-disk phase is skipped and the
 summary says so)::
@@ -210,28 +210,25 @@ class Client:
     def __init__(self, browser, number: int, tasks: list[Task], ledger: Ledger,
                  viewport: dict):
         self.context = browser.new_context(viewport=viewport)
-        self.context.route("**/*", self._only_local)
         self.number, self.tasks, self.ledger = number, tasks, ledger
         self.driver = None
         self.map: tuple[float, float, float, float] | None = None
         self.task_index, self.round = 0, 0
         self.done_this_round: set[tuple] = set()
-        self.blocked = 0
-
-    def _only_local(self, route) -> None:
-        from urllib.parse import urlparse
-
-        host = urlparse(route.request.url).hostname
-        if host in ("127.0.0.1", None) or route.request.url.startswith(("data:", "blob:")):
-            route.continue_()
-        else:
-            self.blocked += 1
-            route.abort()
 
     def open(self, url: str) -> None:
         """(Re)opens the tab on the server at ``url`` and calibrates its clicks."""
-        from test_label_support import LabelDriver
+        from test_label_support import LabelDriver, hide_notifications
 
+        if self.driver is not None:  # the same address: a reload, from the browser's cache
+            try:
+                self.driver.page.reload(timeout=180_000)
+                self.driver.page.wait_for_selector("canvas", timeout=180_000)
+                hide_notifications(self.driver.page)
+                self.driver.wait_text("Click mode", 180)
+                return
+            except Exception:  # noqa: BLE001 - a new tab then
+                pass
         self.close_page()
         self.driver = LabelDriver(_Tabs(self.context), url, timeout=180)
         if self.map is None:  # the same layout after each restart: measure it once
@@ -396,11 +393,10 @@ class _Tabs:
         return page
 
 
-def start_server(dataset: Path, out: Path, ledger: Ledger):
-    """``cadon-label serve`` on a new free port (a killed server's port may linger)."""
-    from test_label_support import Server, free_port
+def start_server(dataset: Path, out: Path, ledger: Ledger, port: int):
+    """``cadon-label serve`` on ``port`` (it binds with SO_REUSEADDR, as after a kill)."""
+    from test_label_support import Server
 
-    port = free_port()
     Path(tempfile.gettempdir(), f"cadon_label_serve_{port}.log").unlink(missing_ok=True)
     server = Server(dataset, SCHEMA, out, port=port, annotator=ANNOTATOR)
     ledger.count("server_starts")
@@ -433,7 +429,8 @@ def soak(args: argparse.Namespace, dataset: Path, disk: Path, full_disk: bool,
          ledger: Ledger, summary: dict) -> None:
     """The clicking, killing and filling; fills ``summary`` and ``ledger``."""
     from playwright.sync_api import sync_playwright
-    from test_label_support import VIEWPORT, launch_chromium
+    from test_app_support import CHROMIUM, CHROMIUM_ARGS
+    from test_label_support import VIEWPORT, free_port
 
     out = disk / "labels"
     rng = random.Random(args.seed)
@@ -442,15 +439,18 @@ def soak(args: argparse.Namespace, dataset: Path, disk: Path, full_disk: bool,
     full_from = start + args.full_after * args.minutes * 60
     errors: list[str] = []
     server = filler = None
+    port = free_port()
     with sync_playwright() as p:
-        browser = launch_chromium(p)
+        # every host but 127.0.0.1 goes to a dead proxy on 127.0.0.1 (loopback bypasses it)
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=[
+            *CHROMIUM_ARGS, "--proxy-server=http://127.0.0.1:9"])
         clients = [Client(browser, i, ALL_TASKS[i], ledger, VIEWPORT) for i in range(2)]
         try:
             for _ in range(10_000):  # server lives, bounded
                 if time.monotonic() >= deadline:
                     break
                 born = time.monotonic()
-                server = start_server(dataset, out, ledger)
+                server = start_server(dataset, out, ledger, port)
                 for c in clients:
                     _guard(errors, ledger, c.open, server.url)
                 if full_disk and "disk_full_from_s" not in summary \
@@ -461,13 +461,18 @@ def soak(args: argparse.Namespace, dataset: Path, disk: Path, full_disk: bool,
                 # killed a minute after its start, after a little work on a slow machine
                 life_end = min(max(born + args.restart_every, time.monotonic() + args.least),
                                deadline)
+                steps = full_steps = 0
                 for _ in range(100_000):  # steps of this life, bounded
                     now = time.monotonic()
-                    if filler is not None and \
-                            now - start - summary["disk_full_from_s"] >= args.full_for:
-                        filler = _free(filler, summary, start)
-                    if now >= life_end or server.proc.poll() is not None:
+                    if filler is not None:
+                        full = now - start - summary["disk_full_from_s"]
+                        if (full >= args.full_for and full_steps >= 3) or full >= 5 * args.full_for:
+                            filler = _free(filler, summary, start)
+                        full_steps += 1
+                    if (now >= life_end and steps >= 2 and filler is None) \
+                            or server.proc.poll() is not None or now >= deadline + 300:
                         break
+                    steps += 1
                     client = clients[rng.randrange(2)]
                     if not _guard(errors, ledger, client.step, rng):
                         _guard(errors, ledger, client.open, server.url)
@@ -491,7 +496,7 @@ def soak(args: argparse.Namespace, dataset: Path, disk: Path, full_disk: bool,
                 read_log(server, ledger)
             if filler is not None:
                 _free(filler, summary, start)
-            summary["blocked_requests"] = sum(c.blocked for c in clients)
+            summary["network"] = "127.0.0.1 only (other hosts go to a dead local proxy)"
             for c in clients:
                 c.close_page()
             browser.close()
