@@ -71,6 +71,8 @@ def _run(table: dict[str, Any], prog: str, args: Sequence[str] | None) -> Any:
     groups = {k: v for k, v in table.items() if isinstance(v, dict)}
     if args and args[0] in groups:
         return _run(groups[args[0]], f"{prog} {args[0]}", args[1:])
+    if args and not args[0].startswith("-") and args[0] not in table:
+        _unknown(prog, args[0], table)  # tyro prints the top-level help for NAME --help
     leaves = {k: _resolve(v) for k, v in table.items() if isinstance(v, str)}
     description = None
     if groups:
@@ -94,6 +96,13 @@ def _run(table: dict[str, Any], prog: str, args: Sequence[str] | None) -> Any:
     if isinstance(result, int):
         sys.exit(result)
     return result
+
+
+def _unknown(prog: str, name: str, table: dict[str, Any]) -> None:
+    """Says that ``name`` is no command of ``prog`` (naming them) and exits with status 2."""
+    print(f"ERROR {prog} {name}: unknown command; the commands are "
+          f"{', '.join(table)} (see {prog} --help)", file=sys.stderr)
+    sys.exit(2)
 
 
 def _fail(message: str) -> None:

@@ -31,6 +31,22 @@ def _methods(models: tuple[Path, ...], daisy: bool) -> dict:
     return methods
 
 
+def _reference(reference: str | None, methods: dict) -> str:
+    """The ``--reference`` method: ``don`` by default; a given name must be a method's.
+
+    Raises:
+        OptionError: naming the methods when ``reference`` is none of them.
+    """
+    from cadon_viz.errors import OptionError
+
+    if reference is None:
+        return "don"
+    if reference not in methods:
+        raise OptionError("--reference", f"{reference!r} names no method being evaluated "
+                                         f"(they are: {', '.join(methods)})")
+    return reference
+
+
 def correspondence(
     benchmark: Path,
     models: tuple[Path, ...] = (),
@@ -38,7 +54,7 @@ def correspondence(
     dataset: Path | None = None,
     out: Path = Path("results/correspondence"),
     max_pairs: int = 2000,
-    reference: str = "don",
+    reference: str | None = None,
     seed: int = 0,
 ) -> int:
     """Best-match keypoint errors of each model (and DAISY): CDF figure and metrics JSON.
@@ -57,14 +73,15 @@ def correspondence(
             folder).
         out: Folder for cdf.png and metrics.json.
         max_pairs: Evaluate at most this many pairs per target kind (seeded sample).
-        reference: Method name the paired differences are taken against.
+        reference: Method name the paired differences are taken against (default: ``don``
+            when a model is named so, else none are taken).
         seed: Seed of the pair sample and of the bootstrap.
     """
     import json
 
     from cadon_viz.data import Dataset
     from cadon_viz.data.layout import atomic_write_text
-    from cadon_viz.errors import writable_dir
+    from cadon_viz.errors import at_least, writable_dir
     from cadon_viz.eval.consistency import check_against_dataset
     from cadon_viz.eval.correspondence import evaluate, plot_cdfs
     from cadon_viz.eval.intervals import (
@@ -78,6 +95,7 @@ def correspondence(
     from cadon_viz.eval.pairs import evaluation_pairs, same_instance
 
     # every check before the first pair is computed; a UserError is one ERROR line (cli)
+    at_least("--max-pairs", max_pairs, 1)
     writable_dir(out)
     content = load_keypoints(benchmark)
     root = dataset or _dataset_root(benchmark, content.dataset)
@@ -87,6 +105,7 @@ def correspondence(
     if not methods:
         print("ERROR nothing to evaluate: pass --models and/or --daisy")
         return 1
+    reference = _reference(reference, methods)
     results, metrics, paired = {}, {}, {}
     for kind in ("single_object", "multi_object"):
         res = evaluate(ds, content, methods, kind, max_pairs=max_pairs, seed=seed)
@@ -230,9 +249,11 @@ def tsne(
         seed: Seed of the samples and TSNE.
     """
     from cadon_viz.data import Dataset
-    from cadon_viz.errors import writable_dir
+    from cadon_viz.errors import at_least, writable_dir
     from cadon_viz.eval.tsne import embed, plot_tsne, sample_pixels
 
+    at_least("--n-images", n_images, 1)
+    at_least("--n-pixels", n_pixels, 1)
     writable_dir(out)
     ds = Dataset.open(dataset)
     panels = []
@@ -255,7 +276,7 @@ def landing(
     out: Path = Path("results/landing"),
     frames_per_scene: int = 4,
     clicks_per_frame: int = 10,
-    reference: str = "don",
+    reference: str | None = None,
     seed: int = 0,
     training_sequences: int | None = None,
 ) -> int:
@@ -276,7 +297,8 @@ def landing(
         out: Folder for landing.md, landing.json and landing.png.
         frames_per_scene: Frames taken from each source sequence and clutter scene.
         clicks_per_frame: Clicks drawn on each source frame's object.
-        reference: Model name the paired differences of the category rate are taken against.
+        reference: Model name the paired differences of the category rate are taken against
+            (default: ``don`` when a model is named so, else none are taken).
         seed: Seed of the clicks and of the bootstrap.
         training_sequences: Training sequences clicked too, for the split rows only
             (default: as many as the held-out sources; 0: none).
@@ -287,7 +309,7 @@ def landing(
 
     from cadon_viz.data import Dataset
     from cadon_viz.data.layout import atomic_write_text
-    from cadon_viz.errors import UserError, writable_dir
+    from cadon_viz.errors import UserError, at_least, writable_dir
     from cadon_viz.eval.landing import landing as land
     from cadon_viz.eval.landing import markdown_table, plot_landing, sample_clicks
     from cadon_viz.eval.landing_split import (
@@ -297,12 +319,17 @@ def landing(
         training_objects,
     )
 
+    at_least("--frames-per-scene", frames_per_scene, 1)
+    at_least("--clicks-per-frame", clicks_per_frame, 1)
+    if training_sequences is not None:
+        at_least("--training-sequences", training_sequences, 0)
     writable_dir(out)
     ds = Dataset.open(dataset)
     methods = _methods(models, daisy)
     if not methods:
         print("ERROR nothing to evaluate: pass --models and/or --daisy")
         return 1
+    reference = _reference(reference, methods)
     try:
         clicks, targets, frames = sample_clicks(ds, frames_per_scene, clicks_per_frame, seed,
                                                 training_sequences)

@@ -23,12 +23,18 @@ def reconstruct(
         voxel_size: Voxel edge in metres.
         masked: Fuse only pixels inside the object masks.
     """
+    import math
+
     from tqdm import tqdm
 
     from cadon_viz.data import Dataset, DatasetError, layout
-    from cadon_viz.errors import writable_dir
+    from cadon_viz.errors import OptionError, writable_dir
     from cadon_viz.recon.tsdf import TSDFConfig, reconstruct_scene
+    from cadon_viz.stale import remove_stale_temporaries
 
+    if not (math.isfinite(voxel_size) and voxel_size > 0):
+        raise OptionError("--voxel-size", f"must be a positive number of metres, got "
+                                          f"{voxel_size}")
     try:
         ds = Dataset.open(dataset)
         scenes = [ds.scene(scene)] if scene else list(ds.scenes)
@@ -40,6 +46,10 @@ def reconstruct(
     for s in todo:  # before the first fusion; an OutputError is one ERROR line (cli)
         writable_dir(layout.default_mesh_path(s.path).parent, "")
         writable_dir(s.path, "")  # scene.yaml records the mesh
+    for s in todo:  # what a killed fusion left: .fusion_mesh.<random>.ply, .scene.yaml...tmp
+        mesh = layout.default_mesh_path(s.path)
+        remove_stale_temporaries(mesh.parent, f".{mesh.stem}.*{mesh.suffix}")
+        remove_stale_temporaries(s.path)
     failed = 0
     for s in tqdm(todo, desc="reconstruct", unit="scene"):
         try:

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+# the largest image side generate renders (a 4096x3072 frame is 50 MB of float buffers)
+MAX_IMAGE_SIDE = 4096
+
 
 def generate(
     out: Path,
@@ -41,10 +44,15 @@ def generate(
     import sys
 
     from cadon_viz.cli import invocation
-    from cadon_viz.errors import at_least, writable_dir
+    from cadon_viz.errors import OptionError, at_least, writable_dir
     from cadon_viz.sim.presets import generate_dataset
 
     at_least("--workers", workers, 0)
+    for option, side in (("--width", width), ("--height", height)):  # sizes before any work
+        if side is not None:
+            at_least(option, side, 8)
+            if side > MAX_IMAGE_SIDE:
+                raise OptionError(option, f"must be at most {MAX_IMAGE_SIDE} pixels, got {side}")
     writable_dir(out)  # a UserError is one ERROR line (cadon_viz.cli)
     try:
         summary = generate_dataset(out, preset=preset, seed=seed, width=width, height=height,

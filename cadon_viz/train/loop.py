@@ -14,6 +14,7 @@ import dataclasses
 import hashlib
 import logging
 import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -24,6 +25,7 @@ from cadon_viz.data import Dataset, layout
 from cadon_viz.errors import OptionError, UserError
 from cadon_viz.model.checkpoint import (
     CheckpointError,
+    checkpoint_dir,
     latest_checkpoint,
     load_checkpoint,
     non_finite,
@@ -33,6 +35,7 @@ from cadon_viz.model.checkpoint import (
 )
 from cadon_viz.model.loss import total_loss
 from cadon_viz.model.network import DenseObjectNet
+from cadon_viz.stale import remove_stale_temporaries
 from cadon_viz.train import distributed
 from cadon_viz.train.config import DEFAULT_CONFIG, TrainConfig, resume_conflicts
 from cadon_viz.train.logging import TrainLogger
@@ -273,6 +276,7 @@ def run_training(
     """
     from tqdm import tqdm
 
+    started = time.time()
     check_device(config.device)
     info = distributed.setup(config.device)
     out = Path(out)
@@ -283,6 +287,9 @@ def run_training(
         network = DenseObjectNet(config.network).to(info.device)
         optimizer, schedule = make_optimizer(network, config)
         start = _resume(out, network, optimizer, schedule, config, variant, fingerprint)
+        if info.is_main:  # what a killed checkpoint write left
+            for folder in (out, checkpoint_dir(out)):
+                remove_stale_temporaries(folder, before=started)
         distributed.barrier(info)  # nobody writes before everyone has read
         model = distributed.wrap(network, info)
         out.mkdir(parents=True, exist_ok=True)
