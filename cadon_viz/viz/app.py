@@ -186,6 +186,9 @@ class App:
         from cadon_viz.web_origin import OriginGuard
 
         self.ctx = ctx
+        # each model's descriptor-colour projection: read from beside its checkpoint, or
+        # fitted (and saved) once, off the click path
+        ctx.descriptors.projections.fit_in_background()
         self.panel_factories = panels
         self._lock = threading.Lock()
         self._sessions: dict[int, ClientSession] = {}

@@ -4,6 +4,10 @@ Entities:
     ``scenes/<scene>/mesh``                 Mesh3D of the TSDF reconstruction
     ``scenes/<scene>/camera``               Transform3D + Pinhole per frame (timeline ``frame``)
     ``scenes/<scene>/camera/rgb|depth|mask``  the frame's images
+    ``scenes/<scene>/camera/descriptors/<model>``  descriptor colours of the frames the app
+                                            coloured (Match selections, Scenes frames)
+    ``scenes/<scene>/mesh_descriptors/<model>``  the mesh in a model's descriptor colours
+                                            (when the Scenes panel colours it)
     ``graph``                               GraphNodes + GraphEdges of the similarity graph
     ``matches/source``                      the clicked pixel (timeline ``click``)
     ``matches/<model>/t<i>``                match pixel and heatmap per model and target
@@ -53,6 +57,7 @@ class RerunLog:
         self.rec.save(str(self.path))
         self._queue: queue.Queue = queue.Queue()
         self._clicks = 0
+        self._coloured: set = set()  # what log_*_colours already queued
         self._thread = threading.Thread(target=self._drain, name="rerun-log", daemon=True)
         self._thread.start()
 
@@ -110,6 +115,36 @@ class RerunLog:
         self.rec.log("graph", rr.GraphEdges([(names[a], names[b]) for a, b in edges],
                                             graph_type="undirected"), static=True)
 
+    # ---------------------------------------------------------------- descriptor colours
+
+    def log_descriptor_colours(self, key: FrameKey, model: str, colours: np.ndarray) -> None:
+        """Queues a frame's ``uint8 (H, W, 3)`` descriptor colours (once per frame and model)."""
+        if (key, model) not in self._coloured:
+            self._coloured.add((key, model))
+            self._queue.put(("colours", (key, model, colours)))
+
+    def log_mesh_colours(self, scene: str, model: str, mesh, colours: np.ndarray) -> None:
+        """Queues a mesh (``recon.tsdf.Mesh``) with ``float (V, 3)`` descriptor colours."""
+        if (scene, model) not in self._coloured:
+            self._coloured.add((scene, model))
+            self._queue.put(("mesh_colours", (scene, model, mesh, colours)))
+
+    def _log_colours(self, key: FrameKey, model: str, colours: np.ndarray) -> None:
+        import rerun as rr
+
+        self.rec.set_time("frame", sequence=key[1])
+        self.rec.log(f"scenes/{_entity(key[0])}/camera/descriptors/{_entity(model)}",
+                     rr.Image(np.ascontiguousarray(colours)))
+        self.rec.reset_time()
+
+    def _log_mesh_colours(self, scene: str, model: str, mesh, colours: np.ndarray) -> None:
+        import rerun as rr
+
+        self.rec.log(f"scenes/{_entity(scene)}/mesh_descriptors/{_entity(model)}", rr.Mesh3D(
+            vertex_positions=mesh.vertices.astype(np.float32),
+            triangle_indices=mesh.triangles.astype(np.uint32),
+            vertex_colors=np.round(np.clip(colours, 0, 1) * 255).astype(np.uint8)), static=True)
+
     # ---------------------------------------------------------------- clicks
 
     def log_matches(
@@ -150,6 +185,10 @@ class RerunLog:
                 kind, payload = item
                 if kind == "dataset":
                     self._log_dataset(payload)
+                elif kind == "colours":
+                    self._log_colours(*payload)
+                elif kind == "mesh_colours":
+                    self._log_mesh_colours(*payload)
                 else:
                     self._log_matches(*payload)
             except Exception as e:  # noqa: BLE001 - logging must never take the app down

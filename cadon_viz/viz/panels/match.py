@@ -1,6 +1,7 @@
 """Correspondence panel: click a pixel of the source image, see its best match in
 every target image for every model side by side (marker, distance heatmap and the
-grasp point in the target's reconstruction).
+grasp point in the target's reconstruction), as a distance heatmap, the plain
+picture or each model's descriptor colours (:mod:`.match_views`).
 
 The images hang on a wall in the plane ``y = 0`` (see :func:`pure.wall_pose`):
 the source top left, one row per target and one column per model, the
@@ -25,6 +26,8 @@ from cadon_viz.viz.cache import FrameKey, frame_label
 from cadon_viz.viz.layouts import grid_centres
 from cadon_viz.viz.matching import MatchResult, match_one
 from cadon_viz.viz.panels import Panel
+from cadon_viz.viz.panels.match_views import VIEW_LABELS, VIEWS, DescriptorRows
+from cadon_viz.viz.panels.match_wall import add_thumbnail, grasp_position, pose_kwargs
 from cadon_viz.viz.pure import (
     ImagePlane,
     jpeg_base64,
@@ -83,6 +86,9 @@ class MatchPanel(Panel):
             self.target_dropdown = client.gui.add_dropdown("Target", labels)
             add = client.gui.add_button("Add target")
             clear = client.gui.add_button("Clear targets")
+            self.view_dropdown = client.gui.add_dropdown(
+                "View", [VIEW_LABELS[v] for v in VIEWS], initial_value=VIEW_LABELS[VIEWS[0]])
+            self.masked_checkbox = client.gui.add_checkbox("Objects only", False)
             self.targets_md = client.gui.add_markdown("")
             self.result_md = client.gui.add_markdown("Click a pixel of the source image.")
             self._pictures_folder = client.gui.add_folder("Match pictures")
@@ -102,6 +108,14 @@ class MatchPanel(Panel):
         self._markers: dict[tuple[int, str], viser.SceneNodeHandle] = {}
         self._grasp: dict[tuple[int, str], viser.SceneNodeHandle] = {}
         self._grasp_frames: dict[int, tuple[np.ndarray, float, np.ndarray]] = {}
+        self.view = VIEWS[0]
+        self._rows: DescriptorRows | None = None
+        self._shown_view: tuple[str, bool] | None = None
+        self._last_shown: list[tuple[int, MatchResult]] = []
+        by_view_label = {label: v for v, label in VIEW_LABELS.items()}
+        self.view_dropdown.on_update(lambda _: self.set_view(
+            by_view_label[self.view_dropdown.value]))
+        self.masked_checkbox.on_update(lambda _: self.set_view(self.view))
         self.source_dropdown.value = frame_label(self.source)
         self.target_dropdown.value = frame_label(self.targets[0])
         self.source_dropdown.on_update(lambda _: self.set_source(self._key(
@@ -158,6 +172,9 @@ class MatchPanel(Panel):
         for style in self._styles:
             style.remove()
         self._styles = []
+        if self._rows is not None:
+            self._rows.remove()
+        self._rows, self._last_shown = None, []
         self._rebuilds += 1
         self._cells, self._markers, self._grasp, self._grasp_frames = {}, {}, {}, {}
         self._pictures = {}
@@ -170,7 +187,7 @@ class MatchPanel(Panel):
         self.source_plane = ImagePlane(w, h, CELL, wall_pose(x, z))
         image = self.client.scene.add_image(
             self.node("wall/source"), src.rgb, CELL, cell_h, format="jpeg",
-            jpeg_quality=JPEG_QUALITY, **_pose_kwargs(self.source_plane.T_world_plane),
+            jpeg_quality=JPEG_QUALITY, **pose_kwargs(self.source_plane.T_world_plane),
         )
         image.on_click(self._on_source_click)
         self._label("wall/source_label", f"source (click it):\n{src.label}", centres[0, 0], cell_h)
@@ -189,7 +206,7 @@ class MatchPanel(Panel):
             plane = ImagePlane(tw, th, CELL, wall_pose(x, z))
             handle = self.client.scene.add_image(
                 self.node(f"wall/t{i}/image"), rec.rgb, CELL, CELL * th / tw,
-                format="jpeg", jpeg_quality=JPEG_QUALITY, **_pose_kwargs(plane.T_world_plane),
+                format="jpeg", jpeg_quality=JPEG_QUALITY, **pose_kwargs(plane.T_world_plane),
             )
             # the target picture goes to the browser once, as a CSS class every click uses
             css_class = f"cadon-match-{id(self):x}-{self._rebuilds}-t{i}"
@@ -208,9 +225,58 @@ class MatchPanel(Panel):
             self._add_reconstruction(i, key, centres[row, 2], cell_h)
         self.targets_md.content = "Targets: " + (
             ", ".join(f"`{frame_label(k)}`" for k in self.targets) or NONE)
+        self._apply_view()
         self.result_md.content = "Click a pixel of the source image."
         if self.root.visible:
             self.on_show()
+
+    # ----------------------------------------------------------------- views
+
+    def set_view(self, view: str, masked: bool | None = None) -> None:
+        """Shows the match pictures as ``heatmap``, ``picture`` or ``descriptors``
+        (descriptor colours, object-masked when ``masked``); redraws the last click."""
+        if view not in VIEWS:
+            raise ValueError(f"unknown view {view!r}; choose one of {VIEWS}")
+        with self._busy:
+            self.view = view
+            if self.view_dropdown.value != VIEW_LABELS[view]:
+                self.view_dropdown.value = VIEW_LABELS[view]  # fires a no-op set_view
+            if masked is not None and bool(self.masked_checkbox.value) != masked:
+                self.masked_checkbox.value = masked
+            if self._shown_view != (view, bool(self.masked_checkbox.value)):
+                self._apply_view()  # (the widgets' own callbacks come back here: no-ops)
+
+    def _apply_view(self) -> None:
+        """Shows the current view's pictures, with the last click if there was one."""
+        self._shown_view = (self.view, bool(self.masked_checkbox.value))
+        descriptors = self.view == "descriptors"
+        if descriptors and self._rows is None:
+            self.result_md.content = "Colouring descriptors..."
+            with self._pictures_folder:
+                self._rows = DescriptorRows(self.ctx, self.client, f"cadon-desc-{id(self):x}-"
+                                            f"{self._rebuilds}", [self.source, *self.targets],
+                                            [_colour(j) for j in range(len(self.ctx.models))])
+            self.result_md.content = "Click a pixel of the source image."
+        with self.client.atomic():
+            if self._rows is not None:
+                self._rows.set_visible(descriptors)
+                if descriptors:
+                    self._rows.show(self.last_pixel, self._last_shown,
+                                    bool(self.masked_checkbox.value))
+            for picture in self._pictures.values():
+                picture.handle.visible = not descriptors
+            if not descriptors:
+                for i, res in self._last_shown:
+                    pic = self._pictures.get((i, res.model))
+                    if pic is not None:
+                        pic.handle.content = self._picture_content(pic, res)
+        self.client.flush()
+
+    def _picture_content(self, pic: _Picture, res: MatchResult) -> str:
+        """The match picture of one result in the heatmap or picture view."""
+        heat = jpeg_base64(res.heat, JPEG_QUALITY) if self.view == "heatmap" else None
+        return picture_html(pic.caption, pic.css_class, pic.size, heat, res.alpha, res.uv,
+                            res.marker_colour)
 
     def _label(self, name, text, centre, cell_h, anchor="bottom-left", offset=(0.0, 0.02)):
         x = centre[0] - CELL / 2 + offset[0]
@@ -228,16 +294,8 @@ class MatchPanel(Panel):
             self._label(f"wall/t{i}_nomesh", "no mesh:\ncadon-viz reconstruct", centre, cell_h,
                         anchor="top-left", offset=(0.05, -0.1))
             return
-        import trimesh
-
-        lo, hi = mesh.vertices.min(axis=0), mesh.vertices.max(axis=0)
-        scale = 0.9 * min(CELL, cell_h) / float(np.max(hi - lo))
-        offset = np.array([centre[0], -0.3, centre[1]])
-        verts = _display(mesh.vertices, (lo + hi) / 2, scale, offset)
-        colours = np.round(np.clip(mesh.colors, 0, 1) * 255).astype(np.uint8)
-        tm = trimesh.Trimesh(verts, mesh.triangles, vertex_colors=colours, process=False)
-        self.client.scene.add_mesh_trimesh(self.node(f"wall/t{i}/mesh"), tm)
-        self._grasp_frames[i] = ((lo + hi) / 2, scale, offset, lo, hi)
+        self._grasp_frames[i] = add_thumbnail(self.client, self.node(f"wall/t{i}/mesh"), mesh,
+                                              centre, min(CELL, cell_h))
         for j, m in enumerate(self.ctx.models):
             self._grasp[(i, m.name)] = self.client.scene.add_icosphere(
                 self.node(f"wall/t{i}/grasp_{m.name}"), radius=0.02, color=_colour(j),
@@ -285,10 +343,9 @@ class MatchPanel(Panel):
             i, j, m, query, rec, desc, small, index = job
             res = match_one(m.name, query, rec, desc, pixel, m.kernel, heat_desc=small,
                             marker_colour=_colour(j), index=index)
-            pic = self._pictures[(i, m.name)]
-            return res, picture_html(pic.caption, pic.css_class, pic.size,
-                                     jpeg_base64(res.heat, JPEG_QUALITY), res.alpha, res.uv,
-                                     res.marker_colour)
+            if self.view == "descriptors":
+                return res, ""  # the descriptor rows are drawn in _show
+            return res, self._picture_content(self._pictures[(i, m.name)], res)
 
         # torch and OpenCV release the GIL: the pairs are matched side by side
         done = list(_POOL.map(run, jobs)) if len(jobs) > 1 else [run(job) for job in jobs]
@@ -310,9 +367,13 @@ class MatchPanel(Panel):
         # pictures and the text) as soon as it arrives; one that also moves 3D nodes
         # waits for the next frame of the 3D view, a long wait in a software-rendered
         # browser. So the pictures go first, on their own.
+        self._last_shown = [(i, res) for i, _, res, _ in shown]
         with self.client.atomic():
+            if self.view == "descriptors" and self._rows is not None:
+                self._rows.show(pixel, self._last_shown, bool(self.masked_checkbox.value))
             for i, model, res, html in shown:
-                self._pictures[(i, model)].handle.content = html
+                if html:
+                    self._pictures[(i, model)].handle.content = html
                 p = res.point_world
                 where = "no depth" if p is None else "({:.3f}, {:.3f}, {:.3f}) m".format(*p)
                 lines.append(f"- t{i + 1} **{model}**: match `({res.uv[0]}, {res.uv[1]})` "
@@ -334,13 +395,10 @@ class MatchPanel(Panel):
         grasp = self._grasp.get((i, model))
         if grasp is None:
             return
-        centre, scale, offset, lo, hi = self._grasp_frames[i]
-        pad = 0.05 * (hi - lo)
-        if point is None or (point < lo - pad).any() or (point > hi + pad).any():
-            grasp.visible = False  # no depth, or outside the reconstruction
-            return
-        grasp.position = tuple(_display(point[None], centre, scale, offset)[0])
-        grasp.visible = True
+        position = grasp_position(self._grasp_frames[i], point)
+        grasp.visible = position is not None  # no depth, or outside the reconstruction
+        if position is not None:
+            grasp.position = position
 
     def on_show(self) -> None:
         rows = 1 + len(self.targets)
@@ -349,19 +407,3 @@ class MatchPanel(Panel):
         width = cols * (CELL + GAP) - GAP
         height = rows * (cell_h + GAP) + 0.2
         self.face(width / 2 - CELL / 2, -(height / 2) + cell_h / 2 + 0.15, width, height)
-
-
-# The reconstruction beside each target row is tipped towards the viewer by 55 degrees.
-_TILT = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(0.96), -np.sin(0.96)],
-                  [0.0, np.sin(0.96), np.cos(0.96)]])
-
-
-def _display(points: np.ndarray, centre: np.ndarray, scale: float, offset: np.ndarray):
-    """World points of a reconstruction placed, scaled and tilted in its wall cell."""
-    return (np.asarray(points) - centre) @ _TILT.T * scale + offset
-
-
-def _pose_kwargs(T: np.ndarray) -> dict:
-    from cadon_viz.viz.pure import matrix_to_wxyz
-
-    return {"wxyz": matrix_to_wxyz(T[:3, :3]), "position": tuple(T[:3, 3])}

@@ -1,5 +1,7 @@
 """Scenes panel: a scene's TSDF mesh, its camera frustums with their images, and one
-frame's point cloud and object mask, picked with a slider."""
+frame's point cloud and object mask, picked with a slider; the mesh, cloud and frame
+in their colours or in a model's descriptor colours (each vertex the mean descriptor
+colour of the frames that see it, :mod:`cadon_viz.recon.vertex_colours`)."""
 
 from __future__ import annotations
 
@@ -21,6 +23,13 @@ THUMB_WIDTH = 160
 # TSDF meshes (30k-100k triangles) are simplified for display only.
 MESH_TRIANGLES = 40_000
 MASK_TINT = np.array([255, 40, 40], np.uint8)
+PICTURE = "picture (RGB)"
+DESCRIPTORS = "descriptors: "  # + model name
+
+
+def colour_options(models: list[str]) -> list[str]:
+    """The ``Colour by`` choices: the pictures, then each model's descriptor colours."""
+    return [PICTURE, *(DESCRIPTORS + name for name in models)]
 
 
 def thumbnail(image: np.ndarray, width: int = THUMB_WIDTH) -> np.ndarray:
@@ -64,17 +73,41 @@ class ScenesPanel(Panel):
             self.slider = client.gui.add_slider("Frame", 0, 1, 1, 0)
             self.show_cloud = client.gui.add_checkbox("Point cloud", True)
             self.show_mask = client.gui.add_checkbox("Tint object mask", True)
+            self.colour_dropdown = client.gui.add_dropdown(
+                "Colour by", colour_options([m.name for m in ctx.models]), initial_value=PICTURE)
             self.status = client.gui.add_markdown("")
             self.preview = client.gui.add_image(np.zeros((4, 4, 3), np.uint8), label="Frame")
         self.scene_name = ""
         self.frame_index = -1
         self._frustums: list[viser.CameraFrustumHandle] = []
         self._center = np.zeros(3)
+        self.colour_model: str | None = None  # None: the pictures' own colours
+        self._mesh_status = ""
+        self.colour_dropdown.on_update(lambda _: self.set_colours(self._colour_choice()))
         self.scene_dropdown.on_update(lambda _: self.select_scene(self.scene_dropdown.value))
         self.slider.on_update(lambda _: self.select_frame(int(self.slider.value)))
         self.show_cloud.on_update(lambda _: self.select_frame(int(self.slider.value), True))
         self.show_mask.on_update(lambda _: self.select_frame(int(self.slider.value), True))
         self.select_scene(names[0])
+
+    def _colour_choice(self) -> str | None:
+        value = str(self.colour_dropdown.value)
+        return value[len(DESCRIPTORS):] if value.startswith(DESCRIPTORS) else None
+
+    def set_colours(self, model: str | None) -> None:
+        """Colours mesh, cloud and frame by ``model``'s descriptors (None: the pictures)."""
+        if model is not None and model not in self.ctx.descriptors.models:
+            raise ValueError(f"unknown model {model!r}")
+        label = PICTURE if model is None else DESCRIPTORS + model
+        if self.colour_dropdown.value != label:
+            self.colour_dropdown.value = label  # fires a no-op set_colours
+        if model == self.colour_model:
+            return
+        self.colour_model = model
+        mesh = self.ctx.mesh(self.scene_name, MESH_TRIANGLES)
+        if mesh is not None:
+            self._add_mesh(mesh)
+        self.select_frame(self.frame_index, force=True)
 
     def select_scene(self, name: str) -> None:
         """Shows scene ``name``: mesh, frustums and its first frame."""
@@ -98,8 +131,9 @@ class ScenesPanel(Panel):
         else:
             self._add_mesh(mesh)
             shown = "" if mesh is full else f", shown with {len(mesh.triangles):,}"
-            self.status.content = (f"`{name}`: {len(scene)} frames, mesh with "
-                                   f"{len(full.triangles):,} triangles{shown}")
+            self._mesh_status = (f"`{name}`: {len(scene)} frames, mesh with "
+                                 f"{len(full.triangles):,} triangles{shown}")
+            self.status.content = self._mesh_status + self._colour_status()
         positions = []
         for i, frame in enumerate(scene.frames):
             fov, aspect = frustum_params(frame.K, frame.width, frame.height)
@@ -130,10 +164,24 @@ class ScenesPanel(Panel):
         if self.root.visible:
             self.on_show()
 
+    def _colour_status(self) -> str:
+        if self.colour_model is None:
+            return ""
+        return (f"; coloured by **{self.colour_model}**'s descriptors (each vertex: the mean "
+                "descriptor colour of the frames that see it)")
+
     def _add_mesh(self, mesh) -> None:
         import trimesh
 
-        colours = np.round(np.clip(mesh.colors, 0, 1) * 255).astype(np.uint8)
+        fused = mesh.colors
+        if self.colour_model is not None:
+            self.status.content = f"Colouring the mesh by {self.colour_model}'s descriptors..."
+            fused = self.ctx.descriptors.mesh_colours(self.scene_name, self.colour_model,
+                                                      mesh.vertices)
+            if self.ctx.rerun is not None:
+                self.ctx.rerun.log_mesh_colours(self.scene_name, self.colour_model, mesh, fused)
+            self.status.content = self._mesh_status + self._colour_status()
+        colours = np.round(np.clip(fused, 0, 1) * 255).astype(np.uint8)
         tm = trimesh.Trimesh(mesh.vertices, mesh.triangles, vertex_colors=colours, process=False)
         self.client.scene.add_mesh_trimesh(self.node("mesh"), tm)
 
@@ -150,15 +198,21 @@ class ScenesPanel(Panel):
         rec = self.ctx.frames.get((scene.name, frame.index))
         for i, handle in enumerate(self._frustums):
             handle.color = (255, 60, 30) if i == position else (60, 60, 60)
-        pts, cols = frame_cloud(rec.rgb, rec.depth, rec.mask, rec.K, rec.T_world_camera,
+        picture = rec.rgb
+        if self.colour_model is not None:
+            picture = self.ctx.descriptors.colours(rec.key, self.colour_model)
+            if self.ctx.rerun is not None:
+                self.ctx.rerun.log_descriptor_colours(rec.key, self.colour_model, picture)
+        pts, cols = frame_cloud(picture, rec.depth, rec.mask, rec.K, rec.T_world_camera,
                                 tint_mask=bool(self.show_mask.value))
         self.client.scene.add_point_cloud(
             self.node("cloud"), pts, cols, point_size=0.003, point_shape="circle",
             visible=bool(self.show_cloud.value),
         )
-        shown = mask_overlay(rec.rgb, rec.mask) if self.show_mask.value else rec.rgb
+        shown = mask_overlay(picture, rec.mask) if self.show_mask.value else picture
         self.preview.image = thumbnail(shown, 320)
-        self.preview.label = f"{rec.label} (mask tinted red)" if self.show_mask.value else rec.label
+        label = rec.label if self.colour_model is None else f"{rec.label}, {self.colour_model}"
+        self.preview.label = f"{label} (mask tinted red)" if self.show_mask.value else label
 
     def on_show(self) -> None:
         eye = self._camera_eye
