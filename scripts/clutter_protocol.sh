@@ -10,7 +10,8 @@
 # The clutter recipe (CLUTTER): half of the pairs synthetic multi-object pairs (one or two
 # objects of other training sequences pasted over both images, see cadon_viz/train/clutter.py)
 # and a background margin of 2.0, as Dense Object Nets' multi-object configurations.
-# BASELINE_SEEDS: the seeds DON is trained at without clutter (default: all of SEEDS).
+# BASELINE_SEEDS: the seeds DON is trained at without clutter (default: all of SEEDS; " " for
+# none). SKIP_TRAIN=1 evaluates the runs already under RUNS.
 # Trainings, then evaluations, run LANES (2) at a time with one thread each; each job's output
 # is under $LOGS and its time is printed as it ends.
 set -euo pipefail
@@ -66,8 +67,10 @@ for seed in $SEEDS; do
   trainings+=("train $seed don don-clutter-d16 $CLUTTER")
 done
 for seed in $BASELINE_SEEDS; do trainings+=("train $seed don don-d16"); done
-pool "${trainings[@]}"
-echo "trainings done after $(( $(date +%s) - start )) s"
+if [ "${SKIP_TRAIN:-0}" != 1 ]; then
+  pool "${trainings[@]}"
+  echo "trainings done after $(( $(date +%s) - start )) s"
+fi
 
 models() {  # the models of seed $1 that exist
   for m in don-d16 don-clutter-d16 don-soft-clutter-d16; do

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from cadon_viz.data.foreground import foreground_mask
 from cadon_viz.data.scene import Dataset, Frame, ObjectInfo, Scene, evenly_spaced
 from cadon_viz.model.infer import descriptor_at, squared_distance_image
 
@@ -197,24 +198,31 @@ class LandingResult:
             does not show the clicked category (not scored).
         masked_outcomes: The same for the best match searched over the target's object
             pixels only (None if not searched).
+        foreground_outcomes: The same for the search over the pixels standing above the
+            support plane of the target's depth (:mod:`cadon_viz.data.foreground`; no
+            ground truth), or None.
     """
 
     model: str
     outcomes: np.ndarray
     masked_outcomes: np.ndarray | None = None
+    foreground_outcomes: np.ndarray | None = None
 
     def subset(self, clicks: np.ndarray, pairs: np.ndarray | None = None,
-               masked: bool = False) -> LandingResult:
+               masked: bool = False, foreground: bool = False) -> LandingResult:
         """The result on some clicks (and pairs) only, of one search.
 
         Args:
             clicks: ``bool (clicks,)``: the clicks kept (rows).
             pairs: Optional ``bool (clicks, targets)``: matches outside it are not scored.
             masked: Take the object-pixel search's outcomes.
+            foreground: Take the depth-foreground search's outcomes.
         """
-        source = self.masked_outcomes if masked else self.outcomes
+        source = (self.foreground_outcomes if foreground else
+                  self.masked_outcomes if masked else self.outcomes)
         if source is None:
-            raise ValueError(f"{self.model}: no object-pixel search was run")
+            kind = "depth-foreground" if foreground else "object-pixel"
+            raise ValueError(f"{self.model}: no {kind} search was run")
         out = source.copy()
         if pairs is not None:
             out[~np.asarray(pairs, dtype=bool)] = -1
@@ -259,7 +267,8 @@ def landing(describe: Callable[[np.ndarray], torch.Tensor], name: str, clicks: l
             targets: list[Target], frames: Mapping[tuple[str, int], Frame],
             progress: Callable[[Iterable], Iterable] = iter) -> LandingResult:
     """Matches every click into every target of its category and sorts where it landed,
-    for the search over the whole target and over its object pixels (instance mask > 0).
+    for the search over the whole target, over its object pixels (instance mask > 0) and
+    over the pixels above the support plane of its depth (no ground truth).
 
     Args:
         describe: ``uint8 (H, W, 3)`` image -> ``(1, D, H, W)`` descriptors.
@@ -272,8 +281,10 @@ def landing(describe: Callable[[np.ndarray], torch.Tensor], name: str, clicks: l
 
     target_desc = [desc((t.scene, t.frame)) for t in targets]
     on_objects = [np.asarray(t.instance_mask) > 0 for t in targets]
+    above_table = [foreground_mask(np.asarray(frames[(t.scene, t.frame)].depth()),
+                                   frames[(t.scene, t.frame)].K) for t in targets]
     out = np.full((len(clicks), len(targets)), -1, dtype=np.int8)
-    masked = out.copy()
+    masked, foreground = out.copy(), out.copy()
     by_source: dict[tuple[str, int], list[int]] = {}
     for i, c in enumerate(clicks):
         by_source.setdefault((c.scene, c.frame), []).append(i)
@@ -286,13 +297,14 @@ def landing(describe: Callable[[np.ndarray], torch.Tensor], name: str, clicks: l
                 if click.clicked.category not in target.shows:
                     continue
                 squared = squared_distance_image(query, target_desc[j])
-                for codes, region in ((out, None), (masked, on_objects[j])):
+                for codes, region in ((out, None), (masked, on_objects[j]),
+                                      (foreground, above_table[j])):
                     uv = nearest_pixel(squared, region)
                     if uv is not None:
                         landed = outcome(target.instance_mask[uv[1], uv[0]], target.objects,
                                          click.clicked)
                         codes[i, j] = OUTCOMES.index(landed)
-    return LandingResult(name, out, masked)
+    return LandingResult(name, out, masked, foreground)
 
 
 def paired_table(results: Sequence[LandingResult], reference: str,

@@ -10,7 +10,10 @@ the matches, with the same bootstrap over clicks and paired differences to the r
   ``area_small``, ``area_medium``, ``area_large``;
 * by the search region: ``object_pixels`` (and per instance split), the best match searched
   only over the clutter frame's object pixels (DON's "masked" figure): what is left of the
-  background share moves to objects, so wrong-object errors show apart from background ones.
+  background share moves to objects, so wrong-object errors show apart from background ones;
+  and ``depth_foreground``, the search over the pixels standing above the support plane of
+  the clutter frame's depth (:mod:`cadon_viz.data.foreground`): the same idea without ground
+  truth, as a robot can run it.
 
 Ground truth is used to report only.
 """
@@ -40,6 +43,7 @@ SPLITS: dict[str, str] = {
     "object_pixels": "search over object pixels only",
     "object_pixels_held_out_instance": "object pixels only, held-out instance",
     "object_pixels_training_instance": "object pixels only, training instance",
+    "depth_foreground": "search over pixels above the table plane (from depth, no labels)",
 }
 """Key in ``landing.json["splits"]`` -> what the row holds."""
 
@@ -103,8 +107,9 @@ def held_out_instances(clicks: Sequence[Click], trained: frozenset[str]) -> np.n
 
 
 def _row(results: Sequence[LandingResult], reference: str, seed: int, clicks: np.ndarray,
-         pairs: np.ndarray | None = None, masked: bool = False) -> dict[str, object]:
-    parts = [r.subset(clicks, pairs, masked) for r in results]
+         pairs: np.ndarray | None = None, masked: bool = False,
+         foreground: bool = False) -> dict[str, object]:
+    parts = [r.subset(clicks, pairs, masked, foreground) for r in results]
     return {"clicks": int(np.asarray(clicks).sum()),
             "models": {p.model: p.summary(seed) for p in parts},
             "paired": paired_table(parts, reference, seed)}
@@ -148,6 +153,8 @@ def landing_splits(results: Sequence[LandingResult], clicks: Sequence[Click],
                                                          masked=True)
         splits["object_pixels_training_instance"] = _row(results, reference, seed, ~held,
                                                          masked=True)
+    if results and all(r.foreground_outcomes is not None for r in results):
+        splits["depth_foreground"] = _row(results, reference, seed, base, foreground=True)
     return {"splits": splits, "area_terciles_px": [low, high],
             "clicks": {"held_out_sequences": int(base.sum()),
                        "training_sequences": int((~base).sum())}}
