@@ -20,7 +20,8 @@ import numpy as np
 import tyro
 from scipy import stats
 
-NAMES = {"don-d16": "DON (paper's training)", "don-clutter-d16": "DON + clutter recipe",
+NAMES = {"don-d16": "DON (paper's training)", "don-soft-d16": "DON+Soft (paper's training)",
+         "don-clutter-d16": "DON + clutter recipe",
          "don-soft-clutter-d16": "DON+Soft + clutter recipe"}
 PAIRED = ("don-soft-clutter-d16 - don-clutter-d16", "don-clutter-d16 - don-d16")
 
@@ -58,9 +59,15 @@ def collect(folder: Path) -> dict:
                     d["under_0.05"]["difference"])
         landing_path = seed / "landing" / "landing.json"
         if landing_path.is_file():
-            for name, m in json.loads(landing_path.read_text())["models"].items():
+            landing = json.loads(landing_path.read_text())
+            for name, m in landing["models"].items():
                 for key in ("category", "background", "other_category"):
                     out["landing"].setdefault(name, {}).setdefault(key, []).append(m[key])
+            for split in ("depth_foreground", "object_pixels"):
+                rows = landing.get("splits", {}).get(split, {}).get("models", {})
+                for name, m in rows.items():
+                    out["landing"].setdefault(name, {}).setdefault(split, []).append(
+                        m["category"])
     return out
 
 
@@ -103,8 +110,10 @@ def section(set_name: str, data: dict, extra: dict) -> tuple[list[str], dict]:
                                         for k, v in kinds.items()}
     lines = [f"### {set_name} (seeds {', '.join(map(str, data['seeds']))})", "",
              "| model | single-object < 0.05 | multi-object < 0.05 | multi / single | "
-             "clicks on the clicked category | on the background | on the other category |",
-             "|---|---|---|---|---|---|---|"]
+             "clicks on the clicked category | on the background | on the other category | "
+             "on the category, search above the table (depth) | on the category, search on "
+             "object pixels (truth) |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for name, m in summary["models"].items():
         single, multi = m.get("single_object"), m.get("multi_object")
         ratio = multi["mean"] / single["mean"] if single and multi and single["mean"] else None
@@ -114,7 +123,8 @@ def section(set_name: str, data: dict, extra: dict) -> tuple[list[str], dict]:
             label += ", committed figures"
         lines.append(f"| {label} | {fmt(single)} | {fmt(multi)} | "
                      f"{'-' if ratio is None else f'{ratio:.2f}'} | {fmt(land.get('category'))} | "
-                     f"{fmt(land.get('background'))} | {fmt(land.get('other_category'))} |")
+                     f"{fmt(land.get('background'))} | {fmt(land.get('other_category'))} | "
+                     f"{fmt(land.get('depth_foreground'))} | {fmt(land.get('object_pixels'))} |")
     lines += ["", "| paired difference (same pairs), < 0.05 | single-object | multi-object |",
               "|---|---|---|"]
     for label, kinds in summary["paired"].items():
@@ -123,8 +133,8 @@ def section(set_name: str, data: dict, extra: dict) -> tuple[list[str], dict]:
     return lines + [""], summary
 
 
-def main(sets: list[str], out: Path = Path("docs/results/clutter.md"),
-         baselines: list[str] = (), title: str = "Clutter") -> None:
+def main(sets: tuple[str, ...], out: Path = Path("docs/results/clutter.md"),
+         baselines: tuple[str, ...] = (), title: str = "Clutter") -> None:
     """Writes ``out`` from the sets' protocol folders; ``NAME=FOLDER`` each.
 
     Args:
