@@ -2,9 +2,12 @@
 
 Usage: ``.venv/bin/python scripts/screenshots.py [--data data/demo] [--out docs/images]``.
 Starts the embedded default (demo dataset + checkpoints/), opens each panel, makes a real click
-on the Match panel's source image, and writes quickstart_{scenes,match,tsne,graph}.png. Also
-prints how long the app took from start to a page that answers a click, and for each model and
-target what the click's best match landed on (the dataset's instance masks, to report only).
+on the Match panel's source image, and writes quickstart_{scenes,match,tsne,graph}.png, the
+Match panel's descriptor-colour view (quickstart_match_descriptors.png, full images, and
+quickstart_match_descriptors_objects.png, object-masked) and the Scenes panel's reconstruction
+in DON+Soft's descriptor colours (quickstart_scenes_descriptors.png). Also prints how long the
+app took from start to a page that answers a click, and for each model and target what the
+click's best match landed on (the dataset's instance masks, to report only).
 """
 
 from __future__ import annotations
@@ -38,6 +41,38 @@ def print_landing(data: Path, source, targets, results) -> None:
         print(f"click on {clicked.object} ({clicked.category}) -> {res.target}, {res.model}: "
               f"{outcome(ids[res.uv[1], res.uv[0]], objects, clicked)}"
               f" ({hit.object if hit else 'no object'})")
+
+
+def shoot_descriptor_views(page, session, out: Path) -> None:
+    """The Match panel's descriptor colours, full and object-masked, after the click."""
+    match = session.match
+    for masked, name in ((False, "quickstart_match_descriptors.png"),
+                         (True, "quickstart_match_descriptors_objects.png")):
+        match.set_view("descriptors", masked=masked)
+        page.wait_for_selector("[data-descriptor-row] svg", timeout=60_000)
+        page.locator("[data-descriptor-row]").last.scroll_into_view_if_needed()
+        time.sleep(1.5)
+        page.screenshot(path=str(out / name))
+    match.set_view("heatmap", masked=False)
+
+
+def shoot_scene_descriptors(page, session, out: Path) -> None:
+    """The Scenes panel's reconstruction in the last model's descriptor colours (frustums
+    and point cloud hidden, so the mesh shows whole)."""
+    from test_app_support import wait_camera, wait_text
+
+    scenes = session.scenes
+    session.show("Scenes")
+    wait_camera(session, session.client.camera.position)
+    scenes.show_frustums.value = False
+    scenes.show_cloud.value = False
+    scenes.set_colours(session.app.ctx.models[-1].name)
+    wait_text(page, "descriptors (each vertex", timeout=60_000)
+    time.sleep(2.0)
+    page.screenshot(path=str(out / "quickstart_scenes_descriptors.png"))
+    scenes.set_colours(None)
+    scenes.show_frustums.value = True
+    scenes.show_cloud.value = True
 
 
 def main() -> None:
@@ -93,6 +128,7 @@ def main() -> None:
             print_landing(args.data, match.source, match.targets, match.last_results)
             time.sleep(1.5)
             page.screenshot(path=str(args.out / "quickstart_match.png"))
+            shoot_descriptor_views(page, session, args.out)
 
             session.show("TSNE")
             session.tsne.compute(wait=True)
@@ -106,6 +142,10 @@ def main() -> None:
             session.graph.draw()
             time.sleep(2.0)
             page.screenshot(path=str(args.out / "quickstart_graph.png"))
+            shoot_scene_descriptors(page, session, args.out)
+            store = app.ctx.descriptors.projections
+            print(f"descriptor projections read from their files: {store.loads}, "
+                  f"fitted: {store.fits}")
             browser.close()
     finally:
         app.stop()

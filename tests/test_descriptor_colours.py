@@ -251,3 +251,29 @@ def test_the_app_colours_a_scene_mesh_by_descriptors(dataset):
     assert seen.mean() > 0.8
     assert cache.mesh_colours("seq_0", "lin", mesh.vertices) is colours  # kept
     assert cache.projections.fits == {"lin": 1}
+
+
+def test_rerun_log_holds_descriptor_colours_of_frames_and_meshes(dataset, tmp_path):
+    from collections import defaultdict
+
+    from rerun.chunk import RrdReader
+
+    from cadon_viz.recon.tsdf import Mesh
+    from cadon_viz.viz.rerun_export import RerunLog
+
+    cache = DescriptorCache(FrameCache(dataset), [NamedModel("lin", LinearColourModel())])
+    log = RerunLog(tmp_path / "app.rrd")
+    key = ("seq_0", 1)
+    log.log_descriptor_colours(key, "lin", cache.colours(key, "lin"))
+    log.log_descriptor_colours(key, "lin", cache.colours(key, "lin"))  # once is enough
+    mesh = Mesh(np.eye(3), np.array([[0, 1, 2]]), np.full((3, 3), 0.5))
+    log.log_mesh_colours("seq_0", "lin", mesh, np.full((3, 3), 0.25))
+    log.close()
+    components: dict[str, set[str]] = defaultdict(set)
+    rows: dict[str, int] = defaultdict(int)
+    for chunk in RrdReader(tmp_path / "app.rrd").stream():
+        components[chunk.entity_path].update(chunk.to_record_batch().schema.names)
+        rows[chunk.entity_path] += chunk.to_record_batch().num_rows
+    assert "Image:buffer" in components["/scenes/seq_0/camera/descriptors/lin"]
+    assert rows["/scenes/seq_0/camera/descriptors/lin"] == 1
+    assert "Mesh3D:vertex_colors" in components["/scenes/seq_0/mesh_descriptors/lin"]

@@ -73,6 +73,7 @@ class ScenesPanel(Panel):
             self.slider = client.gui.add_slider("Frame", 0, 1, 1, 0)
             self.show_cloud = client.gui.add_checkbox("Point cloud", True)
             self.show_mask = client.gui.add_checkbox("Tint object mask", True)
+            self.show_frustums = client.gui.add_checkbox("Camera frustums", True)
             self.colour_dropdown = client.gui.add_dropdown(
                 "Colour by", colour_options([m.name for m in ctx.models]), initial_value=PICTURE)
             self.status = client.gui.add_markdown("")
@@ -84,11 +85,17 @@ class ScenesPanel(Panel):
         self.colour_model: str | None = None  # None: the pictures' own colours
         self._mesh_status = ""
         self.colour_dropdown.on_update(lambda _: self.set_colours(self._colour_choice()))
+        self.show_frustums.on_update(lambda _: self._show_frustums())
         self.scene_dropdown.on_update(lambda _: self.select_scene(self.scene_dropdown.value))
         self.slider.on_update(lambda _: self.select_frame(int(self.slider.value)))
         self.show_cloud.on_update(lambda _: self.select_frame(int(self.slider.value), True))
         self.show_mask.on_update(lambda _: self.select_frame(int(self.slider.value), True))
         self.select_scene(names[0])
+
+    def _show_frustums(self) -> None:
+        with self.client.atomic():
+            for handle in self._frustums:
+                handle.visible = bool(self.show_frustums.value)
 
     def _colour_choice(self) -> str | None:
         value = str(self.colour_dropdown.value)
@@ -144,7 +151,7 @@ class ScenesPanel(Panel):
                 self.node(f"frustums/{i}"), fov=fov, aspect=aspect, scale=0.08,
                 image=thumbnail(rec.rgb), format="jpeg", jpeg_quality=80,
                 wxyz=matrix_to_wxyz(T[:3, :3]), position=T[:3, 3], color=(60, 60, 60),
-                thickness=0.003,
+                thickness=0.003, visible=bool(self.show_frustums.value),
             )
             handle.on_click(lambda _, k=i: self.select_frame(k))
             self._frustums.append(handle)
