@@ -23,7 +23,7 @@ from scipy import stats
 NAMES = {"don-d16": "DON (paper's training)", "don-soft-d16": "DON+Soft (paper's training)",
          "don-clutter-d16": "DON + clutter recipe",
          "don-soft-clutter-d16": "DON+Soft + clutter recipe"}
-PAIRED = ("don-soft-clutter-d16 - don-clutter-d16", "don-clutter-d16 - don-d16")
+PAIRED = ("don-soft-clutter-d16 - don-clutter-d16", "don-d16 - don-clutter-d16")
 
 
 def spread(values: list[float]) -> dict:
