@@ -14,3 +14,15 @@ def tiny_sim(tmp_path_factory):
     root = tmp_path_factory.mktemp("tiny_sim") / "tiny"
     generate_dataset(root, preset="tiny", seed=0, progress=False)
     return root
+
+
+@pytest.fixture(scope="module")
+def browser():
+    """Headless Debian chromium (``test_app_support.launch_chromium``), one per test module."""
+    from playwright.sync_api import sync_playwright
+    from test_app_support import launch_chromium
+
+    with sync_playwright() as p:
+        b = launch_chromium(p)
+        yield b
+        b.close()

@@ -18,7 +18,6 @@ from test_app_support import (
     CHROMIUM,
     canvas_click,
     free_port,
-    launch_chromium,
     make_dataset,
     make_graph,
     open_page,
@@ -45,15 +44,6 @@ def app(tmp_path_factory):
     yield app
     app.stop()
 
-
-@pytest.fixture(scope="module")
-def browser():
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as p:
-        b = launch_chromium(p)
-        yield b
-        b.close()
 
 
 def _not_blank(png: bytes) -> bool:

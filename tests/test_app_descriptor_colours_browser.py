@@ -15,7 +15,6 @@ from test_app_support import (
     CHROMIUM,
     canvas_click,
     free_port,
-    launch_chromium,
     open_page,
     show_match,
     wait_camera,
@@ -46,15 +45,6 @@ def app(tmp_path_factory):
     yield app
     app.stop()
 
-
-@pytest.fixture(scope="module")
-def browser():
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as p:
-        b = launch_chromium(p)
-        yield b
-        b.close()
 
 
 def _rgb(png: bytes) -> np.ndarray:

@@ -29,17 +29,6 @@ IMAGE = "clutter_000 / 000000"
 MUG, CAN = "#1 mug (mug_02)", "#2 can (can_02)"  # the tiny preset's clutter_000
 
 
-@pytest.fixture(scope="module")
-def browser():
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as p:
-        from test_app_support import launch_chromium
-
-        b = launch_chromium(p)
-        yield b
-        b.close()
-
 
 @pytest.fixture(scope="module")
 def server(tiny_sim, tmp_path_factory):

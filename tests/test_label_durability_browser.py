@@ -31,16 +31,6 @@ NAMES = ("top_rim_front", "top_rim_back", "lid_center", "bottom_rim_front", "bot
 NOT_SAVED = "NOT saved"
 
 
-@pytest.fixture(scope="module")
-def browser():
-    from playwright.sync_api import sync_playwright
-    from test_app_support import launch_chromium
-
-    with sync_playwright() as p:
-        b = launch_chromium(p)
-        yield b
-        b.close()
-
 
 def _attempt(d: LabelDriver, u: float, v: float, timeout: float = 60.0) -> int | None:
     """Clicks pixel ``(u, v)`` (the status shows a "Saved" before); returns the serial of

@@ -11,7 +11,7 @@ from functools import partial
 from pathlib import Path
 
 import pytest
-from test_app_support import CHROMIUM, free_port, launch_chromium, make_dataset, open_page
+from test_app_support import CHROMIUM, free_port, make_dataset, open_page
 from test_label_support import LabelDriver, Server
 
 pytestmark = [
@@ -31,15 +31,6 @@ PROBE = """([url, protocol]) => new Promise(resolve => {
     setTimeout(() => { seen.push("timeout"); resolve(seen); }, 60000);
 })"""
 
-
-@pytest.fixture(scope="module")
-def browser():
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as p:
-        b = launch_chromium(p)
-        yield b
-        b.close()
 
 
 @pytest.fixture(scope="module")
