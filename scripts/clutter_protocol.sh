@@ -34,18 +34,7 @@ export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
 export V DATA OUT BENCH GRAPH RUNS LOGS CLUTTER
 mkdir -p "$LOGS"
 
-job() {  # job NAME COMMAND...: its stdout to $LOGS/NAME.log, stderr to NAME.err; its time
-  local t=$(date +%s)
-  if "${@:2}" > "$LOGS/$1.log" 2> "$LOGS/$1.err"; then
-    echo "$1: $(( $(date +%s) - t )) s"
-  else
-    echo "$1: FAILED after $(( $(date +%s) - t )) s (see $LOGS/$1.err)"; return 1
-  fi
-}
-pool() {  # pool LINE...: each line a command of the functions below, LANES at a time
-  printf '%s\0' "$@" | xargs -0 -P "$LANES" -I{} bash -c '{}'
-}
-export -f job
+source scripts/jobs.sh  # job NAME COMMAND..., pool LINE...
 
 [ -d "$DATA" ] || job generate $V/cadon-viz generate \
   --out "$DATA" --preset "$PRESET" --seed 0 --width 160 --height 120

@@ -73,3 +73,12 @@ def write_sphere_scene(
         rgb = np.where(mask[..., None], tinted, rgb)
         writer.write_frame(index, rgb, depth, mask, T)
     return Path(scene_dir)
+
+
+def write_two_category_spheres(root: Path) -> Path:
+    """Four 48x36 sphere sequences of 4 frames: two red and two blue, categories red and blue."""
+    for name, tint, cat in [("red_0", (1, 0.2, 0.2), "red"), ("red_1", (0.9, 0.3, 0.1), "red"),
+                            ("blue_0", (0.2, 0.2, 1), "blue"), ("blue_1", (0.1, 0.5, 1), "blue")]:
+        write_sphere_scene(root / name, n_frames=4, width=48, height=36, tint=tint,
+                           object_name=name, category=cat, floor_z=-0.1)
+    return root

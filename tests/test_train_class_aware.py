@@ -28,7 +28,7 @@ from cadon_viz.train.graph_setup import ClassAwareConfig
 from cadon_viz.train.loop import run_training
 from cadon_viz.train.variants import VariantContext, make_variant, step_random
 
-from synthetic import write_sphere_scene
+from synthetic import write_two_category_spheres
 
 SMALL = TrainConfig(
     iterations=2, batch_size=2, checkpoint_every=1000, height=36, width=48,
@@ -39,12 +39,7 @@ SMALL = TrainConfig(
 
 @pytest.fixture(scope="module")
 def spheres(tmp_path_factory):
-    root = tmp_path_factory.mktemp("class_aware")
-    for name, tint, cat in [("red_0", (1, 0.2, 0.2), "red"), ("red_1", (0.9, 0.3, 0.1), "red"),
-                            ("blue_0", (0.2, 0.2, 1), "blue"), ("blue_1", (0.1, 0.5, 1), "blue")]:
-        write_sphere_scene(root / name, n_frames=4, width=48, height=36, tint=tint,
-                           object_name=name, category=cat, floor_z=-0.1)
-    return Dataset.open(root)
+    return Dataset.open(write_two_category_spheres(tmp_path_factory.mktemp("class_aware")))
 
 
 def context(dataset, config=SMALL, out=None):
