@@ -121,6 +121,7 @@ class DescriptorCache:
         self.models = {m.name: m for m in models}
         self._lru = _LRU(capacity)
         self._indices = _LRU(index_capacity)  # about 8 (D + 1) bytes a pixel each
+        self._above_table = _LRU(index_capacity)  # the same over the pixels above the table
         self._colours = _LRU(capacity)
         self._mesh_colours = _LRU(16)
         self.projections = ProjectionStore(frames.dataset, models)
@@ -148,6 +149,11 @@ class DescriptorCache:
     def peek_index(self, key: FrameKey, model: str):
         """The nearest-neighbour index of the descriptors (see :meth:`warm`), or None."""
         return self._indices.peek((key, model))
+
+    def peek_above_table_index(self, key: FrameKey, model: str) -> RegionIndex | None:
+        """The index over the pixels standing above the table in the frame's depth
+        (:func:`cadon_viz.data.foreground.foreground_mask`; see :meth:`warm`), or None."""
+        return self._above_table.peek((key, model))
 
     def colours(self, key: FrameKey, model: str) -> np.ndarray:
         """``uint8 (H, W, 3)`` descriptor colours of a frame (computes what is missing:
@@ -186,10 +192,44 @@ class DescriptorCache:
             for name in self.models:
                 desc = self.get(key, name)
                 self._indices.get_or_compute((key, name), lambda d=desc: pixel_index(d))
+                self._above_table.get_or_compute(
+                    (key, name), lambda d=desc, k=key: above_table_index(d, self.frames.get(k)))
                 try:
                     self.colours(key, name)
                 except Exception as e:  # noqa: BLE001 - matching works without colours
                     self.projections.errors[name] = f"{type(e).__name__}: {e}"
+
+
+@dataclass(frozen=True)
+class RegionIndex:
+    """A k-d tree over some pixels of a descriptor image, and the flat pixel of each point.
+
+    Attributes:
+        tree: ``scipy.spatial.cKDTree`` over the region's descriptors (None: empty region).
+        flat: ``(N,)`` flat index ``v * W + u`` of each point.
+        width: Image width.
+    """
+
+    tree: object | None
+    flat: np.ndarray
+    width: int
+
+
+def above_table_index(descriptors: torch.Tensor, frame: FrameRecord) -> RegionIndex:
+    """A :class:`RegionIndex` over the pixels more than 1 cm above the table plane of the
+    frame's depth (no labels; :mod:`cadon_viz.data.foreground`)."""
+    from scipy.spatial import cKDTree
+
+    from cadon_viz.data.foreground import foreground_mask
+
+    d, height, width = descriptors.shape
+    region = foreground_mask(frame.depth, frame.K)
+    if region.shape != (height, width):
+        region = np.zeros((height, width), dtype=bool)
+    flat = np.flatnonzero(region)
+    points = descriptors.detach().to("cpu", torch.float32).reshape(d, -1).T.numpy()[flat]
+    tree = cKDTree(points, balanced_tree=False, compact_nodes=False) if flat.size else None
+    return RegionIndex(tree, flat, width)
 
 
 def pixel_index(descriptors: torch.Tensor):

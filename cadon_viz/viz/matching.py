@@ -13,7 +13,7 @@ import numpy as np
 import torch
 
 from cadon_viz.model import infer
-from cadon_viz.viz.cache import FrameRecord
+from cadon_viz.viz.cache import FrameRecord, RegionIndex
 from cadon_viz.viz.pure import blend, draw_marker, heat_colours
 
 
@@ -88,10 +88,15 @@ def match_one(
         marker_colour: RGB colour of the crosshair at the match.
         index: Optional :func:`cadon_viz.viz.cache.pixel_index` of ``target_desc`` for
             the best match (exact; among equally near pixels it may pick another one
-            than a scan would).
+            than a scan would), or a :class:`cadon_viz.viz.cache.RegionIndex` to search
+            some pixels only (an empty region falls back to the whole image).
     """
+    if isinstance(index, RegionIndex):
+        index = None if index.tree is None else index
     if index is None:
         uv, dist = infer.best_match(query, target_desc)
+    elif isinstance(index, RegionIndex):
+        uv, dist = nearest_in_region(index, query)
     else:
         uv, dist = nearest_pixel(index, query, target_desc.shape[2])
     coarse = target_desc if heat_desc is None else heat_desc
@@ -101,6 +106,14 @@ def match_one(
         point = infer.pixel_to_world(uv, target.depth, target.K, target.T_world_camera)
     return MatchResult(model, target.label, source_uv, (int(uv[0]), int(uv[1])), float(dist),
                        point, heat, target.rgb, float(alpha), tuple(marker_colour))
+
+
+def nearest_in_region(index: RegionIndex, query: torch.Tensor) -> tuple[tuple[int, int], float]:
+    """``((u, v), distance)`` of the region's pixel nearest ``query``."""
+    q = query.detach().to("cpu", torch.float64).numpy()
+    dist, j = index.tree.query(q, k=1)
+    flat = int(index.flat[int(j)])
+    return (flat % index.width, flat // index.width), float(dist)
 
 
 def nearest_pixel(index, query: torch.Tensor, width: int) -> tuple[tuple[int, int], float]:

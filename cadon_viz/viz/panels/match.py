@@ -89,6 +89,10 @@ class MatchPanel(Panel):
             self.view_dropdown = client.gui.add_dropdown(
                 "View", [VIEW_LABELS[v] for v in VIEWS], initial_value=VIEW_LABELS[VIEWS[0]])
             self.masked_checkbox = client.gui.add_checkbox("Objects only", False)
+            self.above_table_checkbox = client.gui.add_checkbox(
+                "Search above the table", False,
+                hint="Match only pixels standing above the table plane found in the "
+                     "target's depth (no labels): clicks stay off the background.")
             self.targets_md = client.gui.add_markdown("")
             self.result_md = client.gui.add_markdown("Click a pixel of the source image.")
             self._pictures_folder = client.gui.add_folder("Match pictures")
@@ -116,6 +120,8 @@ class MatchPanel(Panel):
         self.view_dropdown.on_update(lambda _: self.set_view(
             by_view_label[self.view_dropdown.value]))
         self.masked_checkbox.on_update(lambda _: self.set_view(self.view))
+        self.above_table_checkbox.on_update(
+            lambda _: self.last_pixel is not None and self.click(self.last_pixel))
         self.source_dropdown.value = frame_label(self.source)
         self.target_dropdown.value = frame_label(self.targets[0])
         self.source_dropdown.on_update(lambda _: self.set_source(self._key(
@@ -336,8 +342,10 @@ class MatchPanel(Panel):
                 rec, desc = ctx.frames.peek(key), ctx.descriptors.peek(key, m.name)
                 if rec is None or desc is None or (i, m.name) not in self._pictures:
                     continue
+                index = (ctx.descriptors.peek_above_table_index(key, m.name)
+                         if self.above_table_checkbox.value else None)
                 jobs.append((i, j, m, query, rec, desc, ctx.descriptors.peek_small(key, m.name),
-                             ctx.descriptors.peek_index(key, m.name)))
+                             index or ctx.descriptors.peek_index(key, m.name)))
 
         def run(job):
             i, j, m, query, rec, desc, small, index = job
