@@ -89,8 +89,8 @@ def fmt(s: dict | None) -> str:
     if not s:
         return "-"
     text = f"{s['mean']:.3f} +- {s['std']:.3f} ({s['runs']})"
-    if "t95" in s:
-        text += f" [{s['t95'][0]:+.3f}, {s['t95'][1]:+.3f}]" if "paired" in s else ""
+    if "t95" in s and s.get("paired"):
+        text += f" [{s['t95'][0]:+.3f}, {s['t95'][1]:+.3f}]"
     return text
 
 

@@ -8,14 +8,12 @@ import time
 import numpy as np
 import pytest
 import torch
-from test_app_support import free_port, make_dataset, open_page, show_match, wait_text
+from test_app_support import make_dataset, open_page, served, show_match, wait_text
 from test_data_foreground import K, tilted_table
 
 from cadon_viz.data.foreground import foreground_mask
-from cadon_viz.viz.app import App, AppContext
 from cadon_viz.viz.cache import FrameRecord, above_table_index
 from cadon_viz.viz.matching import match_one
-from cadon_viz.viz.models import standin_models
 
 
 def test_the_region_search_finds_the_nearest_pixel_above_the_table():
@@ -50,9 +48,8 @@ def test_an_empty_region_falls_back_to_the_whole_image():
 @pytest.fixture(scope="module")
 def app(tmp_path_factory):
     ds = make_dataset(tmp_path_factory.mktemp("ds"), n_scenes=2, n_frames=4, mesh=False)
-    app = App(AppContext.create(ds, standin_models()), host="127.0.0.1", port=free_port())
-    yield app
-    app.stop()
+    with served(ds) as app:
+        yield app
 
 
 @pytest.mark.browser

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import socket
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -150,3 +152,17 @@ def canvas_click(page, session, u: int, v: int) -> None:
     x, y = world_to_canvas(session.client.camera, uv_to_world(session.match.source_plane, u, v),
                            box)
     page.mouse.click(x, y)
+
+
+@contextmanager
+def served(dataset: Dataset, graph=None) -> Iterator:
+    """The browser app over ``dataset`` with the stand-in models, on a free loopback port."""
+    from cadon_viz.viz.app import App, AppContext
+    from cadon_viz.viz.models import standin_models
+
+    app = App(AppContext.create(dataset, standin_models(), graph=graph), host="127.0.0.1",
+              port=free_port())
+    try:
+        yield app
+    finally:
+        app.stop()

@@ -4,13 +4,11 @@ fixture): the page lists its scenes and switches between them."""
 from __future__ import annotations
 
 import pytest
-from test_app_support import free_port, open_page, wait_text
+from test_app_support import open_page, served, wait_text
 from test_bop_support import write_bop_fixture
 
 from cadon_viz.bop.importer import ImportOptions, import_bop
 from cadon_viz.data import Dataset
-from cadon_viz.viz.app import App, AppContext
-from cadon_viz.viz.models import standin_models
 
 pytestmark = [pytest.mark.browser]
 
@@ -21,10 +19,8 @@ def app(tmp_path_factory):
     write_bop_fixture(root)
     out = tmp_path_factory.mktemp("imported") / "ds"
     import_bop(root, out, ImportOptions(progress=False))
-    app = App(AppContext.create(Dataset.open(out), standin_models()), host="127.0.0.1",
-              port=free_port())
-    yield app
-    app.stop()
+    with served(Dataset.open(out)) as app:
+        yield app
 
 
 def test_the_app_serves_an_imported_bop_dataset(app, browser):

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 from bad_input_support import run_cli
-from test_app_support import free_port, make_dataset
+from test_app_support import free_port, make_dataset, served
 from test_label_support import cadon_label
 
 from cadon_viz.errors import OptionError
@@ -152,13 +152,9 @@ def test_guard_refuses_a_server_it_could_not_hook():
 
 @pytest.fixture(scope="module")
 def app(tmp_path_factory):
-    from cadon_viz.viz.app import App, AppContext
-    from cadon_viz.viz.models import standin_models
-
     ds = make_dataset(tmp_path_factory.mktemp("ds"), n_scenes=1, n_frames=2, mesh=False)
-    app = App(AppContext.create(ds, standin_models()), host="127.0.0.1", port=free_port())
-    yield app
-    app.stop()
+    with served(ds) as app:
+        yield app
 
 
 def test_app_refuses_a_foreign_origin_and_accepts_its_own(app):

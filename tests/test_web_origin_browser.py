@@ -11,7 +11,7 @@ from functools import partial
 from pathlib import Path
 
 import pytest
-from test_app_support import CHROMIUM, free_port, make_dataset, open_page
+from test_app_support import CHROMIUM, free_port, make_dataset, open_page, served
 from test_label_support import LabelDriver, Server
 
 pytestmark = [
@@ -49,13 +49,9 @@ def foreign_site(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def app(tmp_path_factory):
-    from cadon_viz.viz.app import App, AppContext
-    from cadon_viz.viz.models import standin_models
-
     ds = make_dataset(tmp_path_factory.mktemp("ds"), n_scenes=1, n_frames=2, mesh=False)
-    app = App(AppContext.create(ds, standin_models()), host="127.0.0.1", port=free_port())
-    yield app
-    app.stop()
+    with served(ds) as app:
+        yield app
 
 
 @pytest.fixture(scope="module")

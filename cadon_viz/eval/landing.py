@@ -98,23 +98,24 @@ class Click:
 
 @dataclass(frozen=True)
 class Target:
-    """One clutter frame: its instance mask, objects by instance id, and the categories of
-    the objects it shows."""
+    """One clutter frame: its instance mask, objects by instance id, the categories of the
+    objects it shows, and the pixels above the table plane of its depth (None: unknown)."""
 
     scene: str
     frame: int
     instance_mask: np.ndarray
     objects: Mapping[int, ObjectInfo]
     shows: frozenset[str]
+    above_table: np.ndarray | None = None
 
     @staticmethod
     def of(scene: str, frame: int, instance_mask: np.ndarray,
-           objects: Mapping[int, ObjectInfo]) -> Target:
+           objects: Mapping[int, ObjectInfo], above_table: np.ndarray | None = None) -> Target:
         """A target, with the categories of the objects visible in ``instance_mask``."""
         ids = set(np.unique(instance_mask).tolist())
         shows = frozenset(o.category for i, o in objects.items()
                           if i in ids and o.category and not o.distractor)
-        return Target(scene, frame, instance_mask, objects, shows)
+        return Target(scene, frame, instance_mask, objects, shows, above_table)
 
 
 def main_object(scene: Scene) -> ObjectInfo | None:
@@ -184,7 +185,8 @@ def sample_clicks(dataset: Dataset, frames_per_scene: int = 4, clicks_per_frame:
         objects = {o.instance_id: o for o in scene.meta.objects}
         for frame in evenly_spaced(scene.frames, frames_per_scene):
             frames[(scene.name, frame.index)] = frame
-            targets.append(Target.of(scene.name, frame.index, frame.instance_mask(), objects))
+            targets.append(Target.of(scene.name, frame.index, frame.instance_mask(), objects,
+                                     foreground_mask(np.asarray(frame.depth()), frame.K)))
     return clicks, targets, frames
 
 
@@ -281,7 +283,8 @@ def landing(describe: Callable[[np.ndarray], torch.Tensor], name: str, clicks: l
 
     target_desc = [desc((t.scene, t.frame)) for t in targets]
     on_objects = [np.asarray(t.instance_mask) > 0 for t in targets]
-    above_table = [foreground_mask(np.asarray(frames[(t.scene, t.frame)].depth()),
+    above_table = [t.above_table if t.above_table is not None else
+                   foreground_mask(np.asarray(frames[(t.scene, t.frame)].depth()),
                                    frames[(t.scene, t.frame)].K) for t in targets]
     out = np.full((len(clicks), len(targets)), -1, dtype=np.int8)
     masked, foreground = out.copy(), out.copy()

@@ -165,10 +165,8 @@ RESUME_KEYS = ("variant", "dataset", "network.backbone", "network.descriptor_dim
                "batch_size", "margin", "seed", "height", "width", "lr", "lr_decay",
                "lr_decay_every", "weight_decay", "class_aware.soft_weight",
                "class_aware.soft_warmup", "class_aware.soft_normalise",
-               "class_aware.separate_negatives", "clutter.synthetic", "clutter.objects",
-               "clutter.into", "clutter.pasted_nonmatches", "clutter.background_margin",
-               "augment", "augmentation.*", "sampling.*", "class_aware.*", "clutter.*", "loss.*",
-               "network.norm", "network.decoder")
+               "class_aware.separate_negatives", "augment", "augmentation.*", "sampling.*",
+               "class_aware.*", "clutter.*", "loss.*", "network.norm", "network.decoder")
 
 # settings under a ``.*`` key that do not change what is trained
 RESUME_IGNORED = ("class_aware.featuriser_weights",)

@@ -122,6 +122,7 @@ class DescriptorCache:
         self._lru = _LRU(capacity)
         self._indices = _LRU(index_capacity)  # about 8 (D + 1) bytes a pixel each
         self._above_table = _LRU(index_capacity)  # the same over the pixels above the table
+        self._table_masks = _LRU(index_capacity)  # per frame, shared by every model
         self._colours = _LRU(capacity)
         self._mesh_colours = _LRU(16)
         self.projections = ProjectionStore(frames.dataset, models)
@@ -192,8 +193,10 @@ class DescriptorCache:
             for name in self.models:
                 desc = self.get(key, name)
                 self._indices.get_or_compute((key, name), lambda d=desc: pixel_index(d))
+                region = self._table_masks.get_or_compute(key, lambda k=key: above_table(
+                    self.frames.get(k)))
                 self._above_table.get_or_compute(
-                    (key, name), lambda d=desc, k=key: above_table_index(d, self.frames.get(k)))
+                    (key, name), lambda d=desc, r=region: region_index(d, r))
                 try:
                     self.colours(key, name)
                 except Exception as e:  # noqa: BLE001 - matching works without colours
@@ -215,15 +218,25 @@ class RegionIndex:
     width: int
 
 
-def above_table_index(descriptors: torch.Tensor, frame: FrameRecord) -> RegionIndex:
-    """A :class:`RegionIndex` over the pixels more than 1 cm above the table plane of the
-    frame's depth (no labels; :mod:`cadon_viz.data.foreground`)."""
-    from scipy.spatial import cKDTree
-
+def above_table(frame: FrameRecord) -> np.ndarray:
+    """``bool (H, W)``: the frame's pixels more than 1 cm above the table plane of its depth
+    (no labels; :mod:`cadon_viz.data.foreground`)."""
     from cadon_viz.data.foreground import foreground_mask
 
+    return foreground_mask(frame.depth, frame.K)
+
+
+def above_table_index(descriptors: torch.Tensor, frame: FrameRecord) -> RegionIndex:
+    """A :class:`RegionIndex` over the pixels above the table (:func:`above_table`)."""
+    return region_index(descriptors, above_table(frame))
+
+
+def region_index(descriptors: torch.Tensor, region: np.ndarray) -> RegionIndex:
+    """A :class:`RegionIndex` over the pixels of ``bool (H, W)`` ``region`` (none if its size
+    is not the descriptors')."""
+    from scipy.spatial import cKDTree
+
     d, height, width = descriptors.shape
-    region = foreground_mask(frame.depth, frame.K)
     if region.shape != (height, width):
         region = np.zeros((height, width), dtype=bool)
     flat = np.flatnonzero(region)
