@@ -1,7 +1,7 @@
 """Temporary files that a killed writer left behind, and their removal on the next run.
 
 Every file is written to a temporary name beside it and renamed into place
-(:func:`cadon_viz.data.layout.atomic_write_bytes`: ``.<name>.<random>.tmp``); a writer
+(:func:`cadon_viz.data.files.atomic_write_bytes`: ``.<name>.<random>.tmp``); a writer
 killed between the two leaves the temporary file. The next run of the same writer
 removes those its folder holds from before it started.
 """

@@ -22,8 +22,8 @@ import tyro
 from tqdm import tqdm
 
 from cadon_viz.data import Dataset
+from cadon_viz.data.keypoints import load_keypoints
 from cadon_viz.eval.intervals import bootstrap_intervals, paired_differences, query_clusters
-from cadon_viz.eval.keypoints import load_keypoints
 from cadon_viz.eval.pairs import evaluation_pairs, pair_error
 from cadon_viz.model.checkpoint import model_name
 from cadon_viz.model.infer import DescriptorModel, best_match

@@ -70,7 +70,7 @@ def main() -> None:
     print(text)
     print(json.dumps(table))
     if args.out:
-        from cadon_viz.data.layout import atomic_write_text
+        from cadon_viz.data.files import atomic_write_text
 
         args.out.mkdir(parents=True, exist_ok=True)
         atomic_write_text(args.out / "seeds.md", text.strip() + "\n")

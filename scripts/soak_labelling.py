@@ -352,7 +352,7 @@ def export(out: Path) -> tuple[int, dict[tuple, tuple[float, float]], str]:
     """Runs `cadon-label export`; returns its status, the exported keypoints and output."""
     from test_label_support import cadon_label
 
-    from cadon_viz.eval.keypoints import load_keypoints
+    from cadon_viz.data.keypoints import load_keypoints
 
     target = out / "keypoints.json"
     done = subprocess.run([*cadon_label(), "export", str(target)], capture_output=True,

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from cadon_viz.data import layout
+from cadon_viz.data.files import atomic_write_yaml
 from cadon_viz.data.scene import Dataset, ObjectInfo, SceneMeta
 from cadon_viz.viz.pure import uv_to_world
 
@@ -42,7 +43,7 @@ def make_dataset(
                            radius=0.08 + 0.015 * i, floor_z=-0.12)
         cat = CATEGORIES[i % len(CATEGORIES)]
         meta = SceneMeta(objects=(ObjectInfo(1, f"{cat}_{i}", cat),))
-        layout.atomic_write_yaml(layout.scene_meta_path(scene_dir), meta.to_dict())
+        atomic_write_yaml(layout.scene_meta_path(scene_dir), meta.to_dict())
     ds = Dataset.open(root)
     if mesh:
         for scene in ds:

@@ -26,9 +26,10 @@ from bad_input_support import (
 
 from cadon_viz.data import Dataset, layout
 from cadon_viz.data.check import check_dataset
+from cadon_viz.data.files import FILE_MODE
+from cadon_viz.data.keypoints import parse_keypoints
 from cadon_viz.errors import OptionError
 from cadon_viz.eval.consistency import check_against_dataset
-from cadon_viz.eval.keypoints import parse_keypoints
 from cadon_viz.model.checkpoint import CheckpointError
 from cadon_viz.model.infer import DescriptorModel
 from cadon_viz.train.config import TrainConfig
@@ -94,7 +95,7 @@ def test_reconstruct_of_a_scene_without_frames(capsys, empty_ds):
 def test_reconstruct_writes_the_mesh_readable_like_every_other_file(capsys, ds):
     assert run_cli(capsys, "reconstruct", ds)[0] == 0
     mode = layout.default_mesh_path(ds / "s").stat().st_mode & 0o777
-    assert mode == layout.FILE_MODE
+    assert mode == FILE_MODE
 
 
 # --------------------------------------------------------------------------- training options

@@ -16,6 +16,7 @@ import yaml
 from bad_input_support import error_line, run_cli
 
 from cadon_viz.data import layout
+from cadon_viz.data.files import atomic_write_yaml
 from cadon_viz.errors import OptionError
 from cadon_viz.sim import settings
 from cadon_viz.viz.listen import check_listen
@@ -53,7 +54,7 @@ def test_force_replaces_only_the_scenes_made_with_other_settings(tmp_path):
     for name, seed in (("old", 0), ("same", 1)):
         meta = {"ground_truth": {"generator": {**wanted, "seed": seed}}}
         (tmp_path / name).mkdir()
-        layout.atomic_write_yaml(layout.scene_meta_path(tmp_path / name), meta)
+        atomic_write_yaml(layout.scene_meta_path(tmp_path / name), meta)
     (tmp_path / "own").mkdir()  # a scene the generator did not make is left alone
     with pytest.raises(OptionError, match=r"old: seed 0 \(now 1\)"):
         settings.check_or_replace(tmp_path, wanted, force=False)

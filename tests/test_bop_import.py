@@ -20,8 +20,9 @@ from test_bop_support import (
 from cadon_viz.bop.importer import ImportOptions, import_bop
 from cadon_viz.data import Dataset, layout
 from cadon_viz.data.check import check_dataset
+from cadon_viz.data.files import read_yaml
+from cadon_viz.data.keypoints import VISIBLE
 from cadon_viz.eval.benchmark import build_benchmark
-from cadon_viz.eval.keypoints import VISIBLE
 from cadon_viz.eval.pairs import evaluation_pairs
 from cadon_viz.geometry import invert_transform
 
@@ -116,7 +117,7 @@ def test_bop_benchmark_keypoints_reproject_to_model_points(bop, imported):
 def test_bop_keypoint_visibility_follows_depth(bop, imported):
     """A keypoint marked visible lies on the depth image (15 mm) and in its mask."""
     scene = imported.scene("test_000002")
-    truth = layout.read_yaml(layout.keypoints_path(scene.path))
+    truth = read_yaml(layout.projected_keypoints_path(scene.path))
     for index, per_instance in truth["frames"].items():
         frame = scene.frame(int(index))
         depth, ids = frame.depth(), frame.instance_mask()
@@ -138,7 +139,7 @@ def test_bop_categories_file_and_frame_selection(bop, tmp_path):
     assert scene.indices == [0, 10]
     assert [(o.category, o.distractor) for o in scene.meta.objects] == [("cube", False),
                                                                         (None, True)]
-    truth = layout.read_yaml(layout.keypoints_path(scene.path))
+    truth = read_yaml(layout.projected_keypoints_path(scene.path))
     assert list(truth["categories"]) == ["cube"] and list(truth["instances"]) == [1]
     import_bop(root, tmp_path / "b", ImportOptions(scenes=(2,), max_frames=2, progress=False))
     assert Dataset.open(tmp_path / "b").scene("test_000002").indices == [0, 10]

@@ -11,7 +11,8 @@ import pytest
 from cadon_viz.bop import convert, format, ply
 from cadon_viz.bop.exporter import export_bop
 from cadon_viz.bop.importer import ImportOptions, import_bop
-from cadon_viz.data import Dataset, DatasetError, layout
+from cadon_viz.data import Dataset, DatasetError
+from cadon_viz.data.files import atomic_write_yaml, read_yaml
 from cadon_viz.geometry import invert_transform, look_at
 
 
@@ -61,9 +62,9 @@ def test_bop_export_refuses_used_folder_and_scenes_without_poses(tiny_sim, tmp_p
     export_bop(tiny_sim, tmp_path / "bop", force=True, progress=False)
     real = tmp_path / "real"
     shutil.copytree(Dataset.open(tiny_sim).scenes[0].path, real / "seq")
-    meta = layout.read_yaml(real / "seq" / "scene.yaml")
+    meta = read_yaml(real / "seq" / "scene.yaml")
     del meta["ground_truth"]
-    layout.atomic_write_yaml(real / "seq" / "scene.yaml", meta)
+    atomic_write_yaml(real / "seq" / "scene.yaml", meta)
     with pytest.raises(DatasetError, match="scene.yaml: instance 1 has no ground_truth pose"):
         export_bop(real, tmp_path / "bop2", progress=False)
 

@@ -7,6 +7,7 @@ import yaml
 from cadon_viz.cli import main
 from cadon_viz.data import layout
 from cadon_viz.data.check import check_dataset
+from cadon_viz.data.scene_files import write_depth, write_mask, write_png
 
 from synthetic import write_sphere_scene
 
@@ -46,29 +47,29 @@ def test_corrupt_png(scene):
 
 
 def test_wrong_dtype(scene):
-    layout.write_png(layout.depth_path(scene, 0), np.ones((60, 80), np.uint8))
+    write_png(layout.depth_path(scene, 0), np.ones((60, 80), np.uint8))
     assert_one(scene, layout.depth_path(scene, 0), "uint16")
 
 
 def test_wrong_shape(scene):
-    layout.write_png(layout.depth_path(scene, 0), np.ones((60, 80, 3), np.uint16))
+    write_png(layout.depth_path(scene, 0), np.ones((60, 80, 3), np.uint16))
     assert_one(scene, layout.depth_path(scene, 0), "one channel")
-    layout.write_png(layout.mask_path(scene, 1), np.ones((60, 80, 3), np.uint8))
+    write_png(layout.mask_path(scene, 1), np.ones((60, 80, 3), np.uint8))
     assert_one(scene, layout.mask_path(scene, 1), "one channel")
 
 
 def test_rgb_depth_size_mismatch(scene):
-    layout.write_depth(layout.depth_path(scene, 0), np.ones((30, 40), np.float32))
+    write_depth(layout.depth_path(scene, 0), np.ones((30, 40), np.float32))
     assert_one(scene, layout.depth_path(scene, 0), "but rgb is 80x60")
 
 
 def test_empty_mask(scene):
-    layout.write_mask(layout.mask_path(scene, 2), np.zeros((60, 80), bool))
+    write_mask(layout.mask_path(scene, 2), np.zeros((60, 80), bool))
     assert_one(scene, layout.mask_path(scene, 2), "empty")
 
 
 def test_mask_with_bad_values(scene):
-    layout.write_png(layout.mask_path(scene, 2), np.full((60, 80), 7, np.uint8))
+    write_png(layout.mask_path(scene, 2), np.full((60, 80), 7, np.uint8))
     assert_one(scene, layout.mask_path(scene, 2), "0/1")
 
 
@@ -125,7 +126,7 @@ def test_size_disagrees_with_camera_info(scene):
 
 def test_every_problem_is_reported_at_once(scene):
     layout.rgb_path(scene, 0).write_bytes(b"")
-    layout.write_mask(layout.mask_path(scene, 1), np.zeros((60, 80), bool))
+    write_mask(layout.mask_path(scene, 1), np.zeros((60, 80), bool))
     assert len(problems_of(scene)) == 2
 
 

@@ -5,6 +5,15 @@ import pytest
 import yaml
 
 from cadon_viz.data import Dataset, DatasetError, ObjectInfo, SceneMeta, SceneWriter, layout
+from cadon_viz.data.files import atomic_write_yaml
+from cadon_viz.data.scene_files import (
+    depth_to_mm,
+    encode_canonical,
+    read_canonical,
+    write_canonical,
+    write_depth,
+    write_png,
+)
 from cadon_viz.geometry import intrinsics_from_fov, look_at
 
 from synthetic import write_sphere_scene
@@ -98,14 +107,14 @@ def test_corrupt_png_names_the_file(tmp_path):
 
 def test_wrong_depth_dtype_names_the_file(tmp_path):
     d = write_sphere_scene(tmp_path / "s", n_frames=1)
-    layout.write_png(layout.depth_path(d, 0), np.zeros((60, 80), np.uint8))
+    write_png(layout.depth_path(d, 0), np.zeros((60, 80), np.uint8))
     err = _frame_error(d, "depth")
     assert str(layout.depth_path(d, 0)) in str(err) and "uint16" in str(err)
 
 
 def test_size_mismatch_names_the_file(tmp_path):
     d = write_sphere_scene(tmp_path / "s", n_frames=1)
-    layout.write_depth(layout.depth_path(d, 0), np.ones((30, 40), np.float32))
+    write_depth(layout.depth_path(d, 0), np.ones((30, 40), np.float32))
     err = _frame_error(d, "depth")
     assert str(layout.depth_path(d, 0)) in str(err) and "40x30" in str(err)
 
@@ -140,11 +149,11 @@ def test_split_round_trip_and_training_sequences(tmp_path):
     write_sphere_scene(tmp_path / "a", n_frames=1)
     d = write_sphere_scene(tmp_path / "b", n_frames=1)
     meta = SceneMeta(objects=(ObjectInfo(1, "s", "sphere"),), split="test")
-    layout.atomic_write_yaml(layout.scene_meta_path(d), meta.to_dict())
+    atomic_write_yaml(layout.scene_meta_path(d), meta.to_dict())
     ds = Dataset.open(tmp_path)
     assert ds.scene("b").meta.split == "test"
     assert [s.name for s in ds.training_sequences()] == ["a"]
-    layout.atomic_write_yaml(layout.scene_meta_path(d), {"split": "val"})
+    atomic_write_yaml(layout.scene_meta_path(d), {"split": "val"})
     with pytest.raises(DatasetError, match="split must be train or test"):
         _ = Dataset.open(tmp_path).scene("b").meta
 
@@ -152,7 +161,7 @@ def test_split_round_trip_and_training_sequences(tmp_path):
 def test_depth_to_mm_rounds_and_zeroes_what_a_png_cannot_hold():
     depth = np.array([[0.0, 0.0004, 0.0005, 1.2344, 65.535, 65.5356],
                       [-1.0, np.nan, np.inf, -np.inf, 3.0, 0.001]], dtype=np.float32)
-    mm = layout.depth_to_mm(depth)
+    mm = depth_to_mm(depth)
     assert mm.dtype == np.uint16
     assert mm.tolist() == [[0, 0, 0, 1234, 65535, 0], [0, 0, 0, 0, 3000, 1]]
 
@@ -163,15 +172,15 @@ def test_canonical_written_encoded_or_as_floats_reads_back_the_same(tmp_path):
     coords[1:4, 2:6] = rng.uniform(-1.2, 1.2, (3, 4, 3))  # beyond [-1, 1] is clipped
     encoded = np.zeros(coords.shape, np.uint16)
     on = np.isfinite(coords[..., 0])
-    encoded[on] = layout.encode_canonical(coords[on])
-    layout.write_canonical(tmp_path / "a.png", coords)
-    layout.write_canonical(tmp_path / "b.png", encoded)
+    encoded[on] = encode_canonical(coords[on])
+    write_canonical(tmp_path / "a.png", coords)
+    write_canonical(tmp_path / "b.png", encoded)
     assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
-    back = layout.read_canonical(tmp_path / "a.png")
+    back = read_canonical(tmp_path / "a.png")
     assert np.isnan(back[~on]).all()
     np.testing.assert_allclose(back[on], np.clip(coords[on], -1, 1), atol=4e-5)
     with pytest.raises(ValueError, match=r"\(H, W, 3\)"):
-        layout.write_canonical(tmp_path / "c.png", coords[..., 0])
+        write_canonical(tmp_path / "c.png", coords[..., 0])
 
 
 def test_dataset_error_survives_pickling():

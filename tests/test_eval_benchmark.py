@@ -7,8 +7,8 @@ import pytest
 
 from cadon_viz.cli import main
 from cadon_viz.data import Dataset
+from cadon_viz.data.keypoints import VISIBLE, load_keypoints
 from cadon_viz.eval.benchmark import build_benchmark, read_sim_keypoints
-from cadon_viz.eval.keypoints import VISIBLE, load_keypoints
 from cadon_viz.eval.pairs import evaluation_pairs
 from cadon_viz.geometry import sample_image
 

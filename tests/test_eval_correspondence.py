@@ -5,9 +5,10 @@ import pytest
 import torch
 
 from cadon_viz.data import Dataset, ObjectInfo, SceneMeta, layout
+from cadon_viz.data.files import atomic_write_yaml
+from cadon_viz.data.keypoints import parse_keypoints
 from cadon_viz.eval.correspondence import evaluate, plot_cdfs
 from cadon_viz.eval.daisy import Daisy
-from cadon_viz.eval.keypoints import parse_keypoints
 from cadon_viz.geometry import invert_transform, project, transform_points, visible_in
 
 from synthetic import write_sphere_scene
@@ -34,7 +35,7 @@ def benchmark(tmp_path_factory):
     for name in ("seq_a", "seq_b", "clutter"):
         write_sphere_scene(root / name, n_frames=3, width=96, height=72)
     meta = SceneMeta("multi_object", (ObjectInfo(1, "sphere_1", "sphere"),))
-    layout.atomic_write_yaml(layout.scene_meta_path(root / "clutter"), meta.to_dict())
+    atomic_write_yaml(layout.scene_meta_path(root / "clutter"), meta.to_dict())
     dataset = Dataset.open(root)
     images, instances, keypoints = [], [], []
     for scene in dataset:

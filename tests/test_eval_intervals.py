@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from cadon_viz.data.keypoints import Category, ImageRecord, Instance, Keypoint, KeypointFile
 from cadon_viz.eval.intervals import (
     bootstrap_intervals,
     paired_differences,
     paired_table,
     seed_spread,
 )
-from cadon_viz.eval.keypoints import Category, ImageRecord, Instance, Keypoint, KeypointFile
 from cadon_viz.eval.pairs import evaluation_pairs, same_instance
 
 

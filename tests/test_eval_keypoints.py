@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from cadon_viz.data import DatasetError
-from cadon_viz.eval.keypoints import load_keypoints, parse_keypoints, save_keypoints, to_coco
+from cadon_viz.data.keypoints import load_keypoints, parse_keypoints, save_keypoints, to_coco
 from cadon_viz.eval.metrics import area_under_cdf, cdf, summarise
 from cadon_viz.eval.pairs import evaluation_pairs, pair_error
 

@@ -15,7 +15,7 @@ from test_label_support import LabelDriver, Server
 
 from cadon_viz.cli import label_main
 from cadon_viz.data import Dataset
-from cadon_viz.eval.keypoints import load_keypoints
+from cadon_viz.data.keypoints import load_keypoints
 from cadon_viz.label.io import load_schema
 from cadon_viz.label.pure import sim_labels
 from cadon_viz.label.store import LabelKey, LabelStore

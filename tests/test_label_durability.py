@@ -24,7 +24,7 @@ from test_label_durability_support import fill, pad, small_disk
 
 from cadon_viz.cli import label_main
 from cadon_viz.data import Dataset, DatasetError
-from cadon_viz.eval.keypoints import load_keypoints
+from cadon_viz.data.keypoints import load_keypoints
 from cadon_viz.label.io import load_schema
 from cadon_viz.label.pure import sim_labels
 from cadon_viz.label.session import write_session

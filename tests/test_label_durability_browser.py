@@ -17,7 +17,7 @@ from test_label_durability_support import fill, pad, small_disk
 from test_label_support import LabelDriver, Server
 
 from cadon_viz.cli import label_main
-from cadon_viz.eval.keypoints import load_keypoints
+from cadon_viz.data.keypoints import load_keypoints
 from cadon_viz.label.store import JOURNAL, Edit, Label, LabelKey, LabelStore
 
 pytestmark = [

@@ -6,7 +6,8 @@ import pytest
 import yaml
 
 from cadon_viz.data import Dataset, DatasetError, ObjectInfo, SceneMeta, layout
-from cadon_viz.eval.keypoints import load_keypoints, save_keypoints
+from cadon_viz.data.files import atomic_write_yaml
+from cadon_viz.data.keypoints import load_keypoints, save_keypoints
 from cadon_viz.label.io import (
     edits_from_don_yaml,
     edits_from_keypoints,
@@ -35,7 +36,7 @@ def setup(tmp_path):
     meta = SceneMeta("multi_object", (ObjectInfo(1, "sphere_0", "sphere"),
                                       ObjectInfo(2, "box_0", "box"),
                                       ObjectInfo(3, "duck", None, distractor=True)))
-    layout.atomic_write_yaml(layout.scene_meta_path(clutter), meta.to_dict())
+    atomic_write_yaml(layout.scene_meta_path(clutter), meta.to_dict())
     schema_path = tmp_path / "schema.yaml"
     schema_path.write_text(yaml.safe_dump(SCHEMA))
     return Dataset.open(root), load_schema(schema_path), LabelStore(tmp_path / "labels")

@@ -10,7 +10,8 @@ import yaml
 
 from cadon_viz.cli import label_main
 from cadon_viz.data import Dataset, DatasetError, layout
-from cadon_viz.eval.keypoints import load_keypoints
+from cadon_viz.data.files import atomic_write_yaml, read_yaml
+from cadon_viz.data.keypoints import load_keypoints
 from cadon_viz.label.dataref import fingerprint, recipe_of
 from cadon_viz.label.session import SESSION, open_dataset, read_session, write_session
 from cadon_viz.label.store import Label, LabelKey, LabelStore
@@ -95,14 +96,14 @@ def test_another_dataset_is_refused(project, capsys):
     is not labelled or exported against."""
     _, data, folder = project
     scene = data / "clutter_000"
-    meta = layout.read_yaml(layout.scene_meta_path(scene))
+    meta = read_yaml(layout.scene_meta_path(scene))
     meta["ground_truth"]["generator"]["seed"] = 7
-    layout.atomic_write_yaml(layout.scene_meta_path(scene), meta)
+    atomic_write_yaml(layout.scene_meta_path(scene), meta)
     assert recipe_of(Dataset.open(data)) is None  # the scenes disagree now
     for other in Dataset.open(data).scenes:
-        m = layout.read_yaml(layout.scene_meta_path(other.path))
+        m = read_yaml(layout.scene_meta_path(other.path))
         m["ground_truth"]["generator"]["seed"] = 7
-        layout.atomic_write_yaml(layout.scene_meta_path(other.path), m)
+        atomic_write_yaml(layout.scene_meta_path(other.path), m)
     assert _run("export", folder / "keypoints.json") == 1
     out = capsys.readouterr().out
     assert "is not the dataset" in out and "seed 7 (labelled: 0)" in out

@@ -14,6 +14,7 @@ from bad_input_support import run_cli
 
 from cadon_viz.data import layout
 from cadon_viz.data.check import check_dataset
+from cadon_viz.data.scene_files import read_depth, read_pose_data
 
 from synthetic import write_sphere_scene
 
@@ -34,9 +35,9 @@ def test_a_good_scene_has_no_problem(ds):
 
 def test_depth_in_metres_stored_as_uint16_is_reported(capsys, ds):
     scene = ds / "s"
-    for index in layout.read_pose_data(layout.pose_data_path(scene)):
+    for index in read_pose_data(layout.pose_data_path(scene)):
         path = layout.depth_path(scene, index)
-        cv2.imwrite(str(path), np.round(layout.read_depth(path)).astype(np.uint16))
+        cv2.imwrite(str(path), np.round(read_depth(path)).astype(np.uint16))
     found = _found(ds)
     assert any(p == layout.images_dir(scene) and "depth images read as 1 mm" in r
                and "millimetres" in r for p, r in found), found
@@ -46,7 +47,7 @@ def test_depth_in_metres_stored_as_uint16_is_reported(capsys, ds):
 
 def test_depth_far_too_small_for_the_cameras_spread_is_reported(ds):
     scene = ds / "s"
-    for index in layout.read_pose_data(layout.pose_data_path(scene)):
+    for index in read_pose_data(layout.pose_data_path(scene)):
         path = layout.depth_path(scene, index)
         millimetres = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
         cv2.imwrite(str(path), (millimetres // 20).astype(np.uint16))  # 2.5 cm, 1.2 m ring

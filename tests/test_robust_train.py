@@ -14,6 +14,7 @@ import torch
 from bad_input_support import error_line, run_cli
 
 from cadon_viz.data import layout
+from cadon_viz.data.scene_files import read_depth, read_pose_data
 from cadon_viz.model.checkpoint import list_checkpoints, load_checkpoint
 from cadon_viz.model.network import NetworkConfig
 from cadon_viz.train.config import TrainConfig, resume_conflicts
@@ -149,9 +150,9 @@ def test_a_huge_learning_rate_stops_at_the_first_non_finite_value(capsys, tmp_pa
 
 def test_training_on_depth_in_metres_stops_for_want_of_matches(capsys, tmp_path):
     scene = write_sphere_scene(tmp_path / "ds" / "s", n_frames=4, width=48, height=36)
-    for index in layout.read_pose_data(layout.pose_data_path(scene)):
+    for index in read_pose_data(layout.pose_data_path(scene)):
         path = layout.depth_path(scene, index)
-        metres = layout.read_depth(path)
+        metres = read_depth(path)
         cv2.imwrite(str(path), np.round(metres).astype(np.uint16))  # 0 or 1 "mm"
     code, text = run_cli(capsys, "train", tmp_path / "ds", "--out", tmp_path / "run", *SMALL,
                          "--iterations", "3")

@@ -14,6 +14,8 @@ import numpy as np
 import pytest
 
 from cadon_viz.data import Dataset, DatasetError, layout
+from cadon_viz.data.files import read_yaml
+from cadon_viz.data.scene_files import read_pose_data
 from cadon_viz.geometry import (
     depth_to_points,
     in_image,
@@ -133,7 +135,7 @@ def test_canonical_coordinates_agree_across_frames(tiny):
 def test_keypoint_visibility_agrees_with_depth(tiny):
     n_visible = 0
     for scene in Dataset.open(tiny):
-        kp = layout.read_yaml(layout.keypoints_path(scene.path))
+        kp = read_yaml(layout.projected_keypoints_path(scene.path))
         assert kp["format"] == "cadon_viz.sim.keypoints/1"
         assert sorted(kp["frames"]) == scene.indices
         for frame in scene.frames:
@@ -170,8 +172,8 @@ def test_same_seed_gives_identical_files_and_other_seed_differs(tiny, tmp_path):
 
 def _poses_equal(a: Path, b: Path) -> None:
     for pose_file in sorted(a.rglob("pose_data.yaml")):
-        pa = layout.read_pose_data(pose_file)
-        pb = layout.read_pose_data(b / pose_file.relative_to(a))
+        pa = read_pose_data(pose_file)
+        pb = read_pose_data(b / pose_file.relative_to(a))
         assert pa.keys() == pb.keys()
         for i in pa:
             np.testing.assert_allclose(pa[i], pb[i], atol=1e-12)
@@ -186,13 +188,13 @@ def test_killed_generate_resumes_to_the_same_result(tiny, tmp_path):
     first_pose = out / "seq_000_can_01" / "processed" / "images" / "pose_data.yaml"
     deadline = time.monotonic() + 90
     while time.monotonic() < deadline and proc.poll() is None:
-        if first_pose.is_file() and len(layout.read_pose_data(first_pose)) >= 1:
+        if first_pose.is_file() and len(read_pose_data(first_pose)) >= 1:
             break
         time.sleep(0.01)
     assert proc.poll() is None, "generate finished before it could be killed"
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    partial = sum(len(layout.read_pose_data(p)) for p in out.rglob("pose_data.yaml"))
+    partial = sum(len(read_pose_data(p)) for p in out.rglob("pose_data.yaml"))
     assert partial < 8
     # generous: the resumed run is seconds idle, minutes on a machine busy with trainings
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
@@ -277,6 +279,6 @@ def test_a_scene_with_fewer_reachable_views_than_planned_is_complete(tmp_path):
         n = capture.capture_scene(world, plan, objs, tmp_path / "s",
                                   capture.CameraSpec(K, 64, 48))
     assert n == 2
-    meta = layout.read_yaml(layout.scene_meta_path(tmp_path / "s"))
+    meta = read_yaml(layout.scene_meta_path(tmp_path / "s"))
     assert meta["ground_truth"]["frames"] == 2
     assert capture.scene_complete(tmp_path / "s")

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from cadon_viz.data import layout
+from cadon_viz.data.scene_files import read_instance_mask
 from cadon_viz.geometry import intrinsics_from_fov
 from cadon_viz.sim.truth import FrameTruth, RenderedFrame
 from cadon_viz.sim.workers import SLOTS, FrameWorkers
@@ -60,7 +61,7 @@ def test_worker_results_and_files_match_inline(tmp_path):
     assert got == expected
     assert expected[0][1]["centre"][3] is True  # the object's centre is seen
     assert _files(tmp_path / "b") == want
-    ids = layout.read_instance_mask(layout.instance_mask_path(tmp_path / "b", 0))
+    ids = read_instance_mask(layout.instance_mask_path(tmp_path / "b", 0))
     assert set(np.unique(ids)) == {0, 1}
 
 

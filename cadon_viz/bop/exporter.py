@@ -24,6 +24,7 @@ import numpy as np
 from cadon_viz.bop import format, ply
 from cadon_viz.data import layout
 from cadon_viz.data.errors import DatasetError
+from cadon_viz.data.files import atomic_write_text
 from cadon_viz.data.scene import Dataset, Scene
 from cadon_viz.errors import OptionError, writable_dir
 from cadon_viz.geometry import depth_to_points, invert_transform, transform_points
@@ -128,7 +129,7 @@ def gt_info_entry(visible: np.ndarray, depth_valid: np.ndarray) -> dict[str, Any
 
 
 def _write_json(path: Path, data: Any) -> None:
-    layout.atomic_write_text(path, json.dumps(data, indent=2))
+    atomic_write_text(path, json.dumps(data, indent=2))
 
 
 def write_scene(scene: Scene, objects: dict[str, dict[str, Any]], dst: Path) -> int:
@@ -186,7 +187,7 @@ def export_bop(dataset: Path, out: Path, split: str = "test", force: bool = Fals
         raise OptionError("--out", f"{format.scene_dir(out, split, taken[0])} exists already; "
                                    f"pass --force to replace it")
     for o in objects.values():
-        layout.atomic_write_text(format.model_path(out, o["obj_id"]),
+        atomic_write_text(format.model_path(out, o["obj_id"]),
                                  ply.ply_text(*ply.box_mesh(o["half"] * format.MM_PER_M)))
     _write_json(format.models_info_path(out), models_info(objects))
     K, width, height = scenes[0].camera

@@ -28,8 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from cadon_viz.data import layout
 from cadon_viz.data.errors import DatasetError
+from cadon_viz.data.files import read_yaml
 
 MM_PER_M = 1000.0
 ROTATION_TOL = 1e-3  # largest |R R^T - I| entry accepted (BOP files round to ~1e-6)
@@ -328,7 +328,7 @@ def read_categories(path: Path, known: set[int]) -> dict[int, str]:
         DatasetError: naming the file for bad YAML, a non-integer or unknown id, or an
             id listed under two categories.
     """
-    data = layout.read_yaml(path)
+    data = read_yaml(path)
     cats = data.get("categories") if isinstance(data, dict) else None
     if not isinstance(cats, dict) or not cats:
         raise DatasetError(path, "expected 'categories: {name: [obj ids]}'")

@@ -23,7 +23,9 @@ import numpy as np
 from cadon_viz.bop import convert, format, ply
 from cadon_viz.data import layout
 from cadon_viz.data.errors import DatasetError
+from cadon_viz.data.files import atomic_write_text, atomic_write_yaml
 from cadon_viz.data.scene import ObjectInfo, SceneMeta, evenly_spaced
+from cadon_viz.data.scene_files import DEPTH_SCALE, pose_entry_text, write_camera_info
 from cadon_viz.errors import OptionError, writable_dir
 
 TMP_DIR = ".import-bop.tmp"
@@ -264,7 +266,7 @@ def convert_frame(plan: ScenePlan, im_id: int, dst: Path, size: tuple[int, int],
     layout.depth_path(dst, im_id).write_bytes(depth_bytes)
     layout.mask_path(dst, im_id).write_bytes(_encode((instance > 0).astype(np.uint8)))
     layout.instance_mask_path(dst, im_id).write_bytes(_encode(instance))
-    depth_m = mm.astype(np.float32) / np.float32(layout.DEPTH_SCALE)  # as read_depth gives it
+    depth_m = mm.astype(np.float32) / np.float32(DEPTH_SCALE)  # as read_depth gives it
     out: dict[int, dict[str, list]] = {}
     for key, iid, gt in zip(keys, ids, gts, strict=True):
         if catalogue.category[key[0]] is None:
@@ -290,7 +292,7 @@ def scene_meta(root: Path, split: str, plan: ScenePlan, catalogue: ObjectCatalog
     gt = {"source": "bop", "bop_root": str(Path(root).resolve()), "split": split,
           "scene_id": plan.scene_id, "frames": len(plan.images),
           "camera_poses": "from object poses" if plan.derived_poses else "cam_R_w2c/cam_t_w2c",
-          "keypoints": str(layout.keypoints_path(Path(".")).as_posix()), "objects": truth}
+          "keypoints": str(layout.projected_keypoints_path(Path(".")).as_posix()), "objects": truth}
     return SceneMeta(kind=kind, objects=tuple(objects), ground_truth=gt,
                      split="train" if split.startswith("train") else "test")
 
@@ -323,7 +325,7 @@ def write_scene(root: Path, split: str, plan: ScenePlan, catalogue: ObjectCatalo
         wait(jobs)
     meta = scene_meta(root, split, plan, catalogue)
     cats = sorted({o.category for o in meta.objects if o.category is not None})
-    layout.atomic_write_yaml(layout.keypoints_path(dst), {
+    atomic_write_yaml(layout.projected_keypoints_path(dst), {
         "format": KEYPOINT_FORMAT,
         "source": "farthest points of each BOP model, visible by depth test "
                   f"({convert.VISIBILITY_TOL_M * 1000:g} mm) within the visible mask",
@@ -333,10 +335,10 @@ def write_scene(root: Path, split: str, plan: ScenePlan, catalogue: ObjectCatalo
         "frames": keypoints,
     })
     _link_models(dst, root, {k[0] for k in plan.instances})
-    layout.write_camera_info(layout.camera_info_path(dst), plan.K, *size)
-    layout.atomic_write_text(layout.pose_data_path(dst), "".join(
-        layout.pose_entry_text(i, plan.T_world_camera[i]) for i in plan.images))
-    layout.atomic_write_yaml(layout.scene_meta_path(dst), meta.to_dict())
+    write_camera_info(layout.camera_info_path(dst), plan.K, *size)
+    atomic_write_text(layout.pose_data_path(dst), "".join(
+        pose_entry_text(i, plan.T_world_camera[i]) for i in plan.images))
+    atomic_write_yaml(layout.scene_meta_path(dst), meta.to_dict())
 
 
 def _replace_dir(tmp: Path, final: Path) -> None:

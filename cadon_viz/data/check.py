@@ -13,6 +13,14 @@ from tqdm import tqdm
 from cadon_viz.data import layout
 from cadon_viz.data.errors import DatasetError, Problem
 from cadon_viz.data.scene import Dataset, Scene
+from cadon_viz.data.scene_files import (
+    read_camera_info,
+    read_depth,
+    read_instance_mask,
+    read_mask,
+    read_pose_data,
+    read_rgb,
+)
 
 _FRAME_FILE = re.compile(r"^(\d+)_(rgb|depth)\.png$")
 
@@ -39,10 +47,10 @@ def check_scene(scene: Scene) -> list[Problem]:
     meta_file = layout.scene_meta_path(d)
     if meta_file.is_file():
         _try(problems, lambda: scene.meta)
-    camera = _try(problems, lambda: layout.read_camera_info(layout.camera_info_path(d)))
+    camera = _try(problems, lambda: read_camera_info(layout.camera_info_path(d)))
     if camera is not None:
         problems.extend(camera_matrix_problems(layout.camera_info_path(d), *camera))
-    poses = _try(problems, lambda: layout.read_pose_data(layout.pose_data_path(d)))
+    poses = _try(problems, lambda: read_pose_data(layout.pose_data_path(d)))
     if not isinstance(poses, dict):
         return problems
     problems.extend(duplicate_frames(layout.pose_data_path(d)))
@@ -179,12 +187,12 @@ def _check_frame(d: Path, index: int, width: int | None, height: int | None,
     for f in (rgb_file, depth_file, mask_file):
         if not f.is_file():
             problems.append(Problem(f, f"frame {index} is listed in pose_data.yaml but missing"))
-    rgb = _try(problems, lambda: layout.read_rgb(rgb_file)) if rgb_file.is_file() else None
+    rgb = _try(problems, lambda: read_rgb(rgb_file)) if rgb_file.is_file() else None
     if rgb is not None and _has_alpha(rgb_file):
         problems.append(Problem(rgb_file, "colour image has an alpha channel (RGBA), which is "
                                           "ignored; save it as RGB"))
-    depth = _try(problems, lambda: layout.read_depth(depth_file)) if depth_file.is_file() else None
-    mask = _try(problems, lambda: layout.read_mask(mask_file)) if mask_file.is_file() else None
+    depth = _try(problems, lambda: read_depth(depth_file)) if depth_file.is_file() else None
+    mask = _try(problems, lambda: read_mask(mask_file)) if mask_file.is_file() else None
 
     shapes = {f: a.shape[:2] for f, a in ((rgb_file, rgb), (depth_file, depth), (mask_file, mask))
               if isinstance(a, np.ndarray)}
@@ -208,7 +216,7 @@ def _check_frame(d: Path, index: int, width: int | None, height: int | None,
         problems.append(Problem(mask_file, "mask is empty (no object pixel)"))
     instance_file = layout.instance_mask_path(d, index)
     if instance_file.is_file():
-        instance = _try(problems, lambda: layout.read_instance_mask(instance_file))
+        instance = _try(problems, lambda: read_instance_mask(instance_file))
         if isinstance(instance, np.ndarray) and isinstance(rgb, np.ndarray) and (
                 instance.shape[:2] != rgb.shape[:2]):
             problems.append(Problem(instance_file, f"instance mask is {instance.shape[1]}x"

@@ -21,8 +21,10 @@ from typing import Any, Literal, TypeVar
 
 import numpy as np
 
-from cadon_viz.data import layout
+from cadon_viz.data import layout, scene_files
 from cadon_viz.data.errors import DatasetError
+from cadon_viz.data.files import read_yaml
+from cadon_viz.data.scene_files import read_camera_info, read_pose_data
 
 SceneKind = Literal["single_object", "multi_object"]
 Split = Literal["train", "test"]
@@ -117,7 +119,7 @@ class SceneMeta:
 # Decoded images are cached by (path, modification time), so a rewritten file is re-read.
 @functools.lru_cache(maxsize=64)
 def _cached(reader_name: str, path: str, mtime_ns: int) -> np.ndarray:
-    array = getattr(layout, reader_name)(Path(path))
+    array = getattr(scene_files, reader_name)(Path(path))
     array.setflags(write=False)
     return array
 
@@ -220,16 +222,16 @@ class Scene:
         meta_file = layout.scene_meta_path(self.path)
         if not meta_file.is_file():
             return SceneMeta()
-        return SceneMeta.from_dict(layout.read_yaml(meta_file), meta_file)
+        return SceneMeta.from_dict(read_yaml(meta_file), meta_file)
 
     @functools.cached_property
     def camera(self) -> tuple[np.ndarray, int, int]:
         """``(K, width, height)`` from camera_info.yaml."""
-        return layout.read_camera_info(layout.camera_info_path(self.path))
+        return read_camera_info(layout.camera_info_path(self.path))
 
     @functools.cached_property
     def poses(self) -> dict[int, np.ndarray]:
-        return layout.read_pose_data(layout.pose_data_path(self.path))
+        return read_pose_data(layout.pose_data_path(self.path))
 
     @functools.cached_property
     def frames(self) -> tuple[Frame, ...]:

@@ -13,7 +13,25 @@ from pathlib import Path
 import numpy as np
 
 from cadon_viz.data import layout
+from cadon_viz.data.files import (
+    atomic_write_text,
+    atomic_write_yaml,
+    dump_yaml,
+    load_yaml,
+    read_yaml,
+)
 from cadon_viz.data.scene import Scene, SceneMeta
+from cadon_viz.data.scene_files import (
+    pose_entry_text,
+    pose_entry_to_matrix,
+    read_pose_data,
+    write_camera_info,
+    write_canonical,
+    write_depth,
+    write_instance_mask,
+    write_mask,
+    write_png,
+)
 
 
 class SceneWriter:
@@ -34,23 +52,23 @@ class SceneWriter:
         self.width, self.height = int(width), int(height)
         layout.images_dir(self.scene_dir).mkdir(parents=True, exist_ok=True)
         layout.masks_dir(self.scene_dir).mkdir(parents=True, exist_ok=True)
-        layout.write_camera_info(layout.camera_info_path(self.scene_dir), K, width, height)
+        write_camera_info(layout.camera_info_path(self.scene_dir), K, width, height)
         self.write_meta(meta)
         pose_file = layout.pose_data_path(self.scene_dir)
         self.poses: dict[int, np.ndarray] = (
-            layout.read_pose_data(pose_file) if pose_file.is_file() else {}
+            read_pose_data(pose_file) if pose_file.is_file() else {}
         )
         # Committed entries keep the exact text they were written with (a resumed scene's
         # file is byte-identical to an uninterrupted one), and committing a frame costs one
         # serialised entry, not a re-dump of the whole file.
         self._entries: dict[int, str] = {}
         if self.poses:
-            raw = layout.read_yaml(pose_file)
+            raw = read_yaml(pose_file)
             for key, value in raw.items():
-                self._entries[int(key)] = layout.dump_yaml({int(key): value})
+                self._entries[int(key)] = dump_yaml({int(key): value})
 
     def write_meta(self, meta: SceneMeta) -> None:
-        layout.atomic_write_yaml(layout.scene_meta_path(self.scene_dir), meta.to_dict())
+        atomic_write_yaml(layout.scene_meta_path(self.scene_dir), meta.to_dict())
 
     @property
     def done(self) -> set[int]:
@@ -78,13 +96,13 @@ class SceneWriter:
     def commit(self, index: int, T_world_camera: np.ndarray) -> None:
         """Lists frame ``index`` (whose files are written) in ``pose_data.yaml``."""
         T = np.asarray(T_world_camera, dtype=np.float64)
-        self._entries[int(index)] = layout.pose_entry_text(int(index), T)
+        self._entries[int(index)] = pose_entry_text(int(index), T)
         # read back through the same text, so in-memory poses equal what a reader gets
-        self.poses[int(index)] = layout.pose_entry_to_matrix(
-            next(iter(layout.load_yaml(self._entries[int(index)]).values()))
+        self.poses[int(index)] = pose_entry_to_matrix(
+            next(iter(load_yaml(self._entries[int(index)]).values()))
         )
         text = "".join(self._entries[i] for i in sorted(self._entries))
-        layout.atomic_write_text(layout.pose_data_path(self.scene_dir), text)
+        atomic_write_text(layout.pose_data_path(self.scene_dir), text)
 
     def scene(self) -> Scene:
         return Scene(self.scene_dir)
@@ -103,10 +121,10 @@ def write_frame_files(
     if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
         raise ValueError("rgb must be uint8 (H, W, 3)")
     d = Path(scene_dir)
-    layout.write_png(layout.rgb_path(d, index), rgb)
-    layout.write_depth(layout.depth_path(d, index), depth)
-    layout.write_mask(layout.mask_path(d, index), mask)
+    write_png(layout.rgb_path(d, index), rgb)
+    write_depth(layout.depth_path(d, index), depth)
+    write_mask(layout.mask_path(d, index), mask)
     if instance_mask is not None:
-        layout.write_instance_mask(layout.instance_mask_path(d, index), instance_mask)
+        write_instance_mask(layout.instance_mask_path(d, index), instance_mask)
     if canonical is not None:
-        layout.write_canonical(layout.canonical_path(d, index), canonical)
+        write_canonical(layout.canonical_path(d, index), canonical)

@@ -14,8 +14,8 @@ from pathlib import Path
 
 from cadon_viz.data import layout
 from cadon_viz.data.errors import DatasetError
-from cadon_viz.data.scene import Dataset, Scene, evenly_spaced
-from cadon_viz.eval.keypoints import (
+from cadon_viz.data.files import read_yaml
+from cadon_viz.data.keypoints import (
     OCCLUDED,
     VISIBLE,
     Category,
@@ -26,13 +26,14 @@ from cadon_viz.eval.keypoints import (
     Provenance,
     now_iso,
 )
+from cadon_viz.data.scene import Dataset, Scene, evenly_spaced
 
 SIM_FORMAT = "cadon_viz.sim.keypoints/1"
 
 
 def read_sim_keypoints(scene: Scene) -> dict:
-    path = layout.keypoints_path(scene.path)
-    data = layout.read_yaml(path)
+    path = layout.projected_keypoints_path(scene.path)
+    data = read_yaml(path)
     if not isinstance(data, dict) or data.get("format") != SIM_FORMAT:
         raise DatasetError(path, f"not a simulation keypoint file (format {SIM_FORMAT})")
     return data
@@ -41,7 +42,7 @@ def read_sim_keypoints(scene: Scene) -> dict:
 def benchmark_scenes(dataset: Dataset) -> tuple[list[Scene], list[Scene]]:
     """(query sequences, multi-object scenes) that have simulated keypoints."""
     def has_truth(s: Scene) -> bool:
-        return layout.keypoints_path(s.path).is_file()
+        return layout.projected_keypoints_path(s.path).is_file()
 
     singles = [s for s in dataset.by_kind("single_object") if has_truth(s)]
     test = [s for s in singles if s.meta.split == "test"]
@@ -62,7 +63,7 @@ def build_benchmark(dataset: Dataset, frames_per_scene: int = 4) -> KeypointFile
         truth = read_sim_keypoints(scene)
         for cat, kps in (truth.get("categories") or {}).items():
             if names.setdefault(cat, tuple(kps)) != tuple(kps):
-                raise DatasetError(layout.keypoints_path(scene.path),
+                raise DatasetError(layout.projected_keypoints_path(scene.path),
                                    f"category {cat!r} has other keypoints than in other scenes")
         labels = {int(k): v for k, v in (truth.get("instances") or {}).items()}
         frames = {int(k): v for k, v in (truth.get("frames") or {}).items()}

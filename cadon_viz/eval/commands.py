@@ -11,7 +11,7 @@ import tyro
 def _record(out: Path) -> None:
     """Writes the exact command line beside the results (``cadon-viz report`` quotes it)."""
     from cadon_viz.cli import invocation
-    from cadon_viz.data.layout import atomic_write_text
+    from cadon_viz.data.files import atomic_write_text
 
     atomic_write_text(out / "command.txt", invocation() + "\n")
 
@@ -80,7 +80,8 @@ def correspondence(
     import json
 
     from cadon_viz.data import Dataset
-    from cadon_viz.data.layout import atomic_write_text
+    from cadon_viz.data.files import atomic_write_text
+    from cadon_viz.data.keypoints import load_keypoints
     from cadon_viz.errors import at_least, writable_dir
     from cadon_viz.eval.consistency import check_against_dataset
     from cadon_viz.eval.correspondence import evaluate, plot_cdfs
@@ -90,7 +91,6 @@ def correspondence(
         query_clusters,
         split_metrics,
     )
-    from cadon_viz.eval.keypoints import load_keypoints
     from cadon_viz.eval.measure_stats import add_measures, plot_measure_cdfs
     from cadon_viz.eval.pairs import evaluation_pairs, same_instance
 
@@ -196,7 +196,7 @@ def classify(
     from tqdm import tqdm
 
     from cadon_viz.data import Dataset, DatasetError
-    from cadon_viz.data.layout import atomic_write_text
+    from cadon_viz.data.files import atomic_write_text
     from cadon_viz.errors import writable_dir
     from cadon_viz.eval.classify import classify_table, markdown_table
     from cadon_viz.graph.features import FeaturiserConfig, FeaturiserError, make_featuriser
@@ -308,7 +308,7 @@ def landing(
     from tqdm import tqdm
 
     from cadon_viz.data import Dataset
-    from cadon_viz.data.layout import atomic_write_text
+    from cadon_viz.data.files import atomic_write_text
     from cadon_viz.errors import UserError, at_least, writable_dir
     from cadon_viz.eval.landing import landing as land
     from cadon_viz.eval.landing import markdown_table, plot_landing, sample_clicks
@@ -364,9 +364,9 @@ def benchmark(
         frames_per_scene: Frames taken per scene, evenly spread.
     """
     from cadon_viz.data import Dataset
+    from cadon_viz.data.keypoints import save_keypoints
     from cadon_viz.errors import at_least, writable_file
     from cadon_viz.eval.benchmark import build_benchmark
-    from cadon_viz.eval.keypoints import save_keypoints
     from cadon_viz.eval.pairs import evaluation_pairs
 
     at_least("--frames-per-scene", frames_per_scene, 1)

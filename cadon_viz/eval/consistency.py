@@ -1,6 +1,6 @@
 """A keypoint benchmark checked against the dataset it is evaluated on.
 
-``keypoints.json`` validates on its own (:mod:`cadon_viz.eval.keypoints`), but each
+``keypoints.json`` validates on its own (:mod:`cadon_viz.data.keypoints`), but each
 image record names a scene, a frame and a size that only the dataset can confirm.
 An image declared 1000x1000 over a 160x120 frame would otherwise pass, and its
 keypoints would be scored at the wrong pixels.
@@ -11,8 +11,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from cadon_viz.data.errors import DatasetError, Problem
+from cadon_viz.data.keypoints import ImageRecord, KeypointFile
 from cadon_viz.data.scene import Dataset
-from cadon_viz.eval.keypoints import ImageRecord, KeypointFile
 
 _SHOWN = 5  # problems spelled out in the one-line message; all are in DatasetError.problems
 

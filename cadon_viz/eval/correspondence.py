@@ -21,8 +21,8 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from cadon_viz.data.keypoints import KeypointFile
 from cadon_viz.data.scene import Dataset, Frame
-from cadon_viz.eval.keypoints import KeypointFile
 from cadon_viz.eval.measures import pair_measures
 from cadon_viz.eval.metrics import summarise
 from cadon_viz.eval.pairs import EvalPair, evaluation_pairs

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cadon_viz.eval.keypoints import VISIBLE, KeypointFile
+from cadon_viz.data.keypoints import VISIBLE, KeypointFile
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ import json
 import shutil
 from pathlib import Path
 
-from cadon_viz.data.layout import atomic_write_text
+from cadon_viz.data.files import atomic_write_text
 
 
 def _command(folder: Path) -> str:

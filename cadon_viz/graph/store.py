@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from cadon_viz.data.layout import atomic_write_bytes
+from cadon_viz.data.files import atomic_write_bytes
 from cadon_viz.errors import UserError
 from cadon_viz.graph.config import GraphConfig, NegativeKind
 

@@ -33,8 +33,8 @@ def export(
     from dataclasses import replace
 
     from cadon_viz.data import DatasetError
-    from cadon_viz.data.layout import atomic_write_text
-    from cadon_viz.eval.keypoints import parse_keypoints, save_keypoints, to_coco
+    from cadon_viz.data.files import atomic_write_text
+    from cadon_viz.data.keypoints import parse_keypoints, save_keypoints, to_coco
     from cadon_viz.label.dataref import relative_to
     from cadon_viz.label.io import export_keypoints, load_schema
     from cadon_viz.label.session import open_dataset, read_session

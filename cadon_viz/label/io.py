@@ -18,8 +18,8 @@ from pathlib import Path
 
 from cadon_viz.data import layout
 from cadon_viz.data.errors import DatasetError
-from cadon_viz.data.scene import Dataset
-from cadon_viz.eval.keypoints import (
+from cadon_viz.data.files import read_yaml
+from cadon_viz.data.keypoints import (
     NOT_LABELLED,
     Category,
     ImageRecord,
@@ -30,6 +30,7 @@ from cadon_viz.eval.keypoints import (
     load_keypoints,
     now_iso,
 )
+from cadon_viz.data.scene import Dataset
 from cadon_viz.label.store import Edit, Label, LabelKey, LabelStore
 
 
@@ -53,7 +54,7 @@ class Schema:
 def load_schema(path: Path | str) -> Schema:
     """Reads a schema yaml; raises :class:`DatasetError` naming the file on any problem."""
     path = Path(path)
-    raw = layout.read_yaml(path)
+    raw = read_yaml(path)
     if not isinstance(raw, dict) or not isinstance(raw.get("categories"), list):
         raise DatasetError(path, "schema must be a mapping with a 'categories' list")
     categories = []
@@ -157,7 +158,7 @@ def edits_from_don_yaml(path: Path | str, schema: Schema, category: str,
     the ``i``-th keypoint name of ``category`` in the schema.
     """
     path = Path(path)
-    raw = layout.read_yaml(path)
+    raw = read_yaml(path)
     if not isinstance(raw, list):
         raise DatasetError(path, "expected a list of image_a/image_b pairs")
     try:

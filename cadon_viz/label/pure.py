@@ -153,8 +153,8 @@ def sim_labels(scene: Scene, frame: int, schema: Schema) -> dict[LabelKey, Label
     Raises:
         DatasetError: if the scene has no simulation keypoint file.
     """
+    from cadon_viz.data.keypoints import OCCLUDED, VISIBLE, now_iso
     from cadon_viz.eval.benchmark import read_sim_keypoints
-    from cadon_viz.eval.keypoints import OCCLUDED, VISIBLE, now_iso
 
     truth = read_sim_keypoints(scene)
     instances = {int(k): v for k, v in (truth.get("instances") or {}).items()}

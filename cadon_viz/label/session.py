@@ -23,8 +23,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from cadon_viz.data import layout
 from cadon_viz.data.errors import DatasetError
+from cadon_viz.data.files import atomic_write_yaml, read_yaml
 from cadon_viz.data.scene import Dataset
 from cadon_viz.label.dataref import Recipe, check_matches, fingerprint, recipe_of, relative_to
 
@@ -93,7 +93,7 @@ def write_session(folder: Path, dataset: Dataset | Path, schema: Path) -> Sessio
     folder = Path(folder)
     ds = dataset if isinstance(dataset, Dataset) else Dataset.open(dataset)
     path = folder / SESSION
-    old = _parse(folder, layout.read_yaml(path), path) if path.is_file() else {}
+    old = _parse(folder, read_yaml(path), path) if path.is_file() else {}
     if old.get("fingerprint"):
         check_matches(ds, old["fingerprint"], old.get("recipe"), path)
     recipe = recipe_of(ds)
@@ -102,7 +102,7 @@ def write_session(folder: Path, dataset: Dataset | Path, schema: Path) -> Sessio
         entry["generator"] = recipe.to_dict()
     entry["fingerprint"] = fingerprint(ds)
     folder.mkdir(parents=True, exist_ok=True)
-    layout.atomic_write_yaml(path, {"format": FORMAT, "dataset": entry,
+    atomic_write_yaml(path, {"format": FORMAT, "dataset": entry,
                                     "schema": relative_to(folder, schema)})
     return Session(folder, Path(ds.root), Path(schema), entry["fingerprint"], recipe)
 
@@ -114,7 +114,7 @@ def read_session(
     (the recorded fingerprint still applies to a ``dataset`` given here)."""
     folder = Path(folder)
     path = folder / SESSION
-    saved = _parse(folder, layout.read_yaml(path), path) if path.is_file() else {}
+    saved = _parse(folder, read_yaml(path), path) if path.is_file() else {}
     ds = dataset or saved.get("dataset")
     sc = schema or saved.get("schema")
     if ds is None or sc is None:

@@ -31,7 +31,7 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from cadon_viz.data.errors import DatasetError
-from cadon_viz.eval.keypoints import now_iso
+from cadon_viz.data.keypoints import now_iso
 
 JOURNAL = "journal.jsonl"
 TORN = "journal.torn-"  # + UTC time: a torn last line, set aside

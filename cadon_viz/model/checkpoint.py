@@ -18,7 +18,7 @@ import torch
 from safetensors.torch import load as st_load
 from safetensors.torch import save as st_save
 
-from cadon_viz.data.layout import atomic_write_bytes, atomic_write_text
+from cadon_viz.data.files import atomic_write_bytes, atomic_write_text
 from cadon_viz.errors import UserError
 
 FORMAT = "cadon-viz-checkpoint"

@@ -16,7 +16,9 @@ import numpy as np
 
 from cadon_viz.data import layout
 from cadon_viz.data.errors import DatasetError
+from cadon_viz.data.files import FILE_MODE, atomic_write_yaml
 from cadon_viz.data.scene import Frame, Scene
+from cadon_viz.data.scene_files import DEPTH_SCALE
 from cadon_viz.geometry import invert_transform
 
 
@@ -68,12 +70,12 @@ def fuse(frames: Iterable[Frame], config: TSDFConfig = TSDFConfig()) -> Mesh:
         depth_m = np.array(frame.depth())
         if config.masked:
             depth_m[~frame.mask()] = 0.0
-        depth_mm = np.round(depth_m * layout.DEPTH_SCALE).astype(np.uint16)
+        depth_mm = np.round(depth_m * DEPTH_SCALE).astype(np.uint16)
         depth = o3d.t.geometry.Image(o3c.Tensor(depth_mm)).to(device)
         color = o3d.t.geometry.Image(o3c.Tensor(np.ascontiguousarray(frame.rgb()))).to(device)
         intrinsic = o3c.Tensor(np.asarray(frame.K, dtype=np.float64))
         extrinsic = o3c.Tensor(invert_transform(np.asarray(frame.T_world_camera, np.float64)))
-        scale, far, trunc = layout.DEPTH_SCALE, config.depth_max, config.trunc_voxels
+        scale, far, trunc = DEPTH_SCALE, config.depth_max, config.trunc_voxels
         blocks = grid.compute_unique_block_coordinates(
             depth, intrinsic, extrinsic, scale, far, trunc_voxel_multiplier=trunc
         )
@@ -105,7 +107,7 @@ def write_ply(path: Path, mesh: Mesh) -> None:
     legacy.vertex_colors = o3d.utility.Vector3dVector(mesh.colors)
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".ply")
-    os.fchmod(fd, layout.FILE_MODE)  # open3d rewrites the file in place, keeping the mode
+    os.fchmod(fd, FILE_MODE)  # open3d rewrites the file in place, keeping the mode
     os.close(fd)
     try:
         if not o3d.io.write_triangle_mesh(tmp, legacy, write_ascii=False):
@@ -169,5 +171,5 @@ def reconstruct_scene(scene: Scene, config: TSDFConfig = TSDFConfig()) -> Path:
     meta = scene.meta if meta_file.is_file() else SceneMeta()
     rel = str(out.relative_to(scene.path))
     if meta.mesh != rel:
-        layout.atomic_write_yaml(meta_file, replace(meta, mesh=rel).to_dict())
+        atomic_write_yaml(meta_file, replace(meta, mesh=rel).to_dict())
     return out

@@ -6,7 +6,7 @@ fixes, so a scene comes out the same whether it is written in one go or
 resumed after a kill. Frames are committed by
 :class:`cadon_viz.data.SceneWriter`; committed frames are skipped on resume.
 
-Keypoint file (``layout.keypoints_path(scene)``, yaml, written atomically once
+Keypoint file (``layout.projected_keypoints_path(scene)``, yaml, written atomically once
 every frame is committed)::
 
     format: cadon_viz.sim.keypoints/1
@@ -35,6 +35,9 @@ from typing import Any
 import numpy as np
 
 from cadon_viz.data import ObjectInfo, SceneMeta, SceneWriter, layout
+from cadon_viz.data.errors import DatasetError
+from cadon_viz.data.files import atomic_write_yaml, read_yaml
+from cadon_viz.data.scene_files import read_depth, read_instance_mask, read_pose_data
 from cadon_viz.sim import maths
 from cadon_viz.sim.objects import ObjectAsset, ObjectSet
 from cadon_viz.sim.truth import FrameTruth, RenderedFrame
@@ -188,7 +191,7 @@ def _meta(plan: ScenePlan, n_frames: int, renderer: str, extra: dict[str, Any]) 
         "frames": int(n_frames),
         "renderer": renderer,
         "canonical": "object-frame point / half_size; object frame centred on its bounding box",
-        "keypoints": str(layout.keypoints_path(Path(".")).as_posix()),
+        "keypoints": str(layout.projected_keypoints_path(Path(".")).as_posix()),
         "objects": gt_objects,
     }
     return SceneMeta(kind=plan.kind, objects=tuple(infos), ground_truth=gt, split=plan.split)
@@ -200,22 +203,23 @@ def committed_frames(scene_dir: Path) -> int:
     if not pose_file.is_file():
         return 0
     try:
-        return len(layout.read_pose_data(pose_file))
-    except layout.DatasetError:
+        return len(read_pose_data(pose_file))
+    except DatasetError:
         return 0
 
 
 def scene_complete(scene_dir: Path) -> bool:
     """Whether a generated scene has every planned frame and its keypoint file."""
-    meta_file, kp_file = layout.scene_meta_path(scene_dir), layout.keypoints_path(scene_dir)
+    meta_file = layout.scene_meta_path(scene_dir)
+    kp_file = layout.projected_keypoints_path(scene_dir)
     pose_file = layout.pose_data_path(scene_dir)
     if not (meta_file.is_file() and kp_file.is_file() and pose_file.is_file()):
         return False
     try:
-        wanted = int(layout.read_yaml(meta_file)["ground_truth"]["frames"])
-        have = len(layout.read_pose_data(pose_file))
-        kp_frames = len(layout.read_yaml(kp_file)["frames"])
-    except (KeyError, TypeError, ValueError, layout.DatasetError):
+        wanted = int(read_yaml(meta_file)["ground_truth"]["frames"])
+        have = len(read_pose_data(pose_file))
+        kp_frames = len(read_yaml(kp_file)["frames"])
+    except (KeyError, TypeError, ValueError, DatasetError):
         return False
     return have == wanted == kp_frames
 
@@ -251,9 +255,9 @@ def capture_scene(world: World, plan: ScenePlan, objects: ObjectSet, scene_dir: 
     truth = FrameTruth.create(plan.placements, bodies, objects.categories)
     done = writer.done
     keypoints: dict[int, Any] = {}
-    kp_file = layout.keypoints_path(scene_dir)
+    kp_file = layout.projected_keypoints_path(scene_dir)
     if kp_file.is_file() and done:
-        old = layout.read_yaml(kp_file)
+        old = read_yaml(kp_file)
         keypoints = {int(k): v for k, v in (old.get("frames") or {}).items() if int(k) in done}
     inline = FrameWorkers(0)
     local = inline if workers is None else workers
@@ -272,8 +276,8 @@ def capture_scene(world: World, plan: ScenePlan, objects: ObjectSet, scene_dir: 
             n_frames = index + 1
             if index in done:
                 if index not in keypoints:  # committed just before a kill: rebuild from disk
-                    depth_q = layout.read_depth(layout.depth_path(scene_dir, index))
-                    ids = layout.read_instance_mask(layout.instance_mask_path(scene_dir, index))
+                    depth_q = read_depth(layout.depth_path(scene_dir, index))
+                    ids = read_instance_mask(layout.instance_mask_path(scene_dir, index))
                     keypoints[index] = truth.frame_keypoints(camera.K, T_cam, depth_q, ids)
                 if on_frame:
                     on_frame()
@@ -295,7 +299,7 @@ def capture_scene(world: World, plan: ScenePlan, objects: ObjectSet, scene_dir: 
             future.cancel()
     if n_frames != plan.frames:  # fewer viewpoints were reachable than planned
         writer.write_meta(_meta(plan, n_frames, world.renderer, extra_meta or {}))
-    layout.atomic_write_yaml(kp_file, {
+    atomic_write_yaml(kp_file, {
         "format": KEYPOINT_FORMAT,
         "categories": {c.name: {k: list(v) for k, v in c.keypoints.items()}
                        for c in objects.categories.values()

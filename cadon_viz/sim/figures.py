@@ -16,6 +16,8 @@ import cv2
 import numpy as np
 
 from cadon_viz.data import Dataset, layout
+from cadon_viz.data.files import read_yaml
+from cadon_viz.data.scene_files import write_png
 
 _PALETTE = np.array([[0, 0, 0], [230, 25, 75], [60, 180, 75], [255, 225, 25], [0, 130, 200],
                      [245, 130, 48], [145, 30, 180], [70, 240, 240], [240, 50, 230],
@@ -44,7 +46,7 @@ def keypoint_overlay(rgb: np.ndarray, frame_keypoints: dict, scale: int = 2) -> 
 
 
 def _best_frame(scene) -> tuple[int, dict]:
-    frames = layout.read_yaml(layout.keypoints_path(scene.path))["frames"]
+    frames = read_yaml(layout.projected_keypoints_path(scene.path))["frames"]
 
     def score(i):
         kps = frames[i]
@@ -75,7 +77,7 @@ def make_figures(out_dir: Path, seed: int = 0) -> list[Path]:
             for frame in clutter.frames:
                 n = len(np.unique(frame.instance_mask())) - 1
                 if n > best[0]:
-                    kps = layout.read_yaml(layout.keypoints_path(clutter.path))["frames"]
+                    kps = read_yaml(layout.projected_keypoints_path(clutter.path))["frames"]
                     best = (n, clutter, frame.index, kps[frame.index])
         picks["clutter"] = best
         for cat, (_, scene, index, kps) in sorted(picks.items()):
@@ -87,7 +89,7 @@ def make_figures(out_dir: Path, seed: int = 0) -> list[Path]:
             }
             for kind, image in images.items():
                 path = out_dir / f"sim_{cat}_{kind}.png"
-                layout.write_png(path, image)
+                write_png(path, image)
                 written.append(path)
     return written
 

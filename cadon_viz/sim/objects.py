@@ -25,7 +25,7 @@ import cv2
 import numpy as np
 
 from cadon_viz.data.errors import DatasetError
-from cadon_viz.data.layout import read_yaml
+from cadon_viz.data.files import read_yaml
 from cadon_viz.sim import shapes, textures
 from cadon_viz.sim.maths import rot_x, rot_y
 

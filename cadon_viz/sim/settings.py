@@ -14,6 +14,7 @@ from typing import Any
 
 from cadon_viz.data import layout
 from cadon_viz.data.errors import DatasetError
+from cadon_viz.data.files import read_yaml
 from cadon_viz.errors import OptionError
 
 KEYS = ("preset", "seed", "width", "height", "meshes")
@@ -25,7 +26,7 @@ def recorded(scene_dir: Path) -> dict[str, Any] | None:
     if not meta_file.is_file():
         return None
     try:
-        generator = layout.read_yaml(meta_file)["ground_truth"]["generator"]
+        generator = read_yaml(meta_file)["ground_truth"]["generator"]
     except (DatasetError, KeyError, TypeError):
         return None
     return generator if isinstance(generator, dict) else None

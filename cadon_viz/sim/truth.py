@@ -87,16 +87,16 @@ class RenderedFrame:
 def truth_and_files(frame: RenderedFrame, truth: FrameTruth) -> dict[int, dict[str, list]]:
     """Computes a frame's ground truth, writes its files (each atomically) and returns
     its keypoints. Does not commit the frame."""
-    from cadon_viz.data import layout
+    from cadon_viz.data.scene_files import DEPTH_SCALE, depth_to_mm, encode_canonical
     from cadon_viz.data.writer import write_frame_files
 
-    mm = layout.depth_to_mm(frame.depth)
-    depth_q = mm.astype(np.float32) / layout.DEPTH_SCALE  # exactly what read_depth returns
+    mm = depth_to_mm(frame.depth)
+    depth_q = mm.astype(np.float32) / DEPTH_SCALE  # exactly what read_depth returns
     ids = truth.instances(frame.seg)
     rows, cols, values = maths.canonical_points(frame.depth, frame.K, frame.T_world_camera, ids,
                                                 truth.canon)
     canonical = np.zeros(frame.depth.shape + (3,), dtype=np.uint16)  # encoded, 0 = off
-    canonical[rows, cols] = layout.encode_canonical(values)
+    canonical[rows, cols] = encode_canonical(values)
     keypoints = truth.frame_keypoints(frame.K, frame.T_world_camera, depth_q, ids)
     write_frame_files(frame.scene_dir, frame.index, frame.rgb, mm, ids > 0, ids, canonical)
     return keypoints

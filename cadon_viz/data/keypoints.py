@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from cadon_viz.data.errors import DatasetError, Problem
-from cadon_viz.data.layout import atomic_write_text
+from cadon_viz.data.files import atomic_write_text
 
 SCHEMA_VERSION = 1
 NOT_LABELLED, OCCLUDED, VISIBLE = 0, 1, 2
