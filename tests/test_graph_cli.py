@@ -20,7 +20,7 @@ from cadon_viz.graph.features import (
     register_featuriser,
     training_sequences,
 )
-from cadon_viz.graph.similarity import SimilarityGraph
+from cadon_viz.graph.store import SimilarityGraph
 
 COLOURS = {"red": (220, 30, 30), "green": (30, 200, 40), "blue": (40, 50, 230)}
 SHAPES = {"red": "disc", "green": "square", "blue": "disc"}

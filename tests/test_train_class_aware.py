@@ -13,7 +13,7 @@ import torch
 
 from cadon_viz.cli import main
 from cadon_viz.data import Dataset
-from cadon_viz.graph.similarity import SimilarityGraph
+from cadon_viz.graph.store import SimilarityGraph
 from cadon_viz.model.network import NetworkConfig
 from cadon_viz.train.class_aware import (
     HardSampler,

@@ -11,7 +11,7 @@ import torch
 from scipy.stats import chisquare
 
 from cadon_viz.data import Dataset
-from cadon_viz.graph.similarity import SimilarityGraph
+from cadon_viz.graph.store import SimilarityGraph
 from cadon_viz.model.correspondences import sample_correspondences
 from cadon_viz.model.loss import term_loss
 from cadon_viz.model.network import NetworkConfig

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from cadon_viz.graph.similarity import SimilarityGraph
+    from cadon_viz.graph.store import SimilarityGraph
     from cadon_viz.graph.walks import GraphWalker
 
 

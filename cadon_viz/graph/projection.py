@@ -23,7 +23,7 @@ from torch import nn
 from cadon_viz.graph.walks import GraphWalker
 
 if TYPE_CHECKING:
-    from cadon_viz.graph.similarity import SimilarityGraph
+    from cadon_viz.graph.store import SimilarityGraph
 
 
 class ProjectionNet(nn.Module):

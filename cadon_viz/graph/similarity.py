@@ -36,7 +36,6 @@ small assignment problems are solved in vectorised chunks (see ``assignment.py``
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -46,8 +45,6 @@ from cadon_viz.graph.config import GraphConfig, WPlusKind
 from cadon_viz.graph.kmeans import Progress, global_kmeans, local_kmeans
 from cadon_viz.graph.store import SimilarityGraph
 
-if TYPE_CHECKING:
-    pass
 
 def centroid_distances(centroids: np.ndarray) -> np.ndarray:
     """Euclidean distances between all local centroids, ``(n, k, F) -> (n, n, k, k)``.

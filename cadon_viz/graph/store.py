@@ -1,7 +1,8 @@
 """The :class:`SimilarityGraph` record and its ``.npz`` file (no pickles).
 
-The graph is built in ``similarity.py`` (which re-exports the class); it lives here, below
-the builder, so that the record and its file format import nothing from the builder.
+The graph is built in ``similarity.py``; the record lives here, below the builder, so that
+it and its file format import nothing from the builder: import ``SimilarityGraph`` from
+this module. The walker (``walks.py``) sits below both and reads a graph through a protocol.
 
 A save writes a temporary file next to the target and renames it over the target, so a reader
 never sees a half-written graph. A load checks that every key is present and every shape
@@ -16,16 +17,14 @@ import json
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cadon_viz.data.files import atomic_write_bytes
 from cadon_viz.errors import UserError
 from cadon_viz.graph.config import GraphConfig, NegativeKind
+from cadon_viz.graph.walks import GraphWalker
 
-if TYPE_CHECKING:
-    from cadon_viz.graph.walks import GraphWalker
 
 @dataclass(frozen=True, eq=False)
 class SimilarityGraph:
@@ -82,8 +81,6 @@ class SimilarityGraph:
                negatives: NegativeKind | None = None,
                negative_power: float | None = None) -> GraphWalker:
         """A :class:`cadon_viz.graph.walks.GraphWalker`; unset options from ``config``."""
-        from cadon_viz.graph.walks import GraphWalker
-
         return GraphWalker.from_graph(self, p, length, negatives, negative_power)
 
     def save(self, path) -> None:

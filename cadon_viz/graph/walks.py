@@ -29,12 +29,20 @@ come from a ``numpy.random.Generator`` only, so a seed fixes them.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal
+from typing import Literal, Protocol
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from cadon_viz.graph.similarity import SimilarityGraph
+from cadon_viz.graph.config import GraphConfig
+
+
+class WalkableGraph(Protocol):
+    """What a walker reads from a graph (a :class:`cadon_viz.graph.store.SimilarityGraph`
+    is one): the weights, the confidence and the configuration with the walk settings."""
+
+    W: np.ndarray
+    confidence: np.ndarray
+    config: GraphConfig
 
 
 def _row_normalise(weights: np.ndarray, zero_rows: Literal["uniform", "self"]) -> np.ndarray:
@@ -151,10 +159,10 @@ class GraphWalker:
         return GraphWalker(P, Q, c, p, length, negatives, negative_power)
 
     @staticmethod
-    def from_graph(graph: SimilarityGraph, p: float | None = None, length: int | None = None,
+    def from_graph(graph: WalkableGraph, p: float | None = None, length: int | None = None,
                    negatives: Literal["confidence", "complement"] | None = None,
                    negative_power: float | None = None) -> GraphWalker:
-        """Walker on a :class:`SimilarityGraph`; unset options come from ``graph.config``."""
+        """Walker on a graph (a ``SimilarityGraph``); unset options come from ``graph.config``."""
         cfg = graph.config
         return GraphWalker.from_weights(
             graph.W, graph.confidence, cfg.walk_p if p is None else p,

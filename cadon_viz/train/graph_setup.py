@@ -18,7 +18,7 @@ from cadon_viz.graph.config import GraphConfig, same_build, with_walk
 
 if TYPE_CHECKING:
     from cadon_viz.data import Scene
-    from cadon_viz.graph.similarity import SimilarityGraph
+    from cadon_viz.graph.store import SimilarityGraph
 
 log = logging.getLogger(__name__)
 
@@ -179,7 +179,8 @@ def training_graph(
     recomputed with its featuriser where that can be done (DON+Hard's projection net trains
     on them, as it does on a graph the run builds itself).
     """
-    from cadon_viz.graph.similarity import SimilarityGraph, build_similarity_graph
+    from cadon_viz.graph.similarity import build_similarity_graph
+    from cadon_viz.graph.store import SimilarityGraph
 
     wanted = replace(config.graph, seed=seed)
     if graph_path is not None:  # the file's graph, walked with this run's settings

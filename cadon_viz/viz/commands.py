@@ -108,7 +108,7 @@ def build_app(
     graph_obj = None
     graph_path = graph or find_graph(list(models))
     if graph_path is not None:
-        from cadon_viz.graph.similarity import SimilarityGraph
+        from cadon_viz.graph.store import SimilarityGraph
 
         try:
             graph_obj = SimilarityGraph.load(graph_path)
