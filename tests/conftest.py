@@ -18,9 +18,10 @@ def tiny_sim(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def browser():
-    """Headless Debian chromium (``test_app_support.launch_chromium``), one per test module."""
+    """Headless Debian chromium (``cadon_viz.testing.launch_chromium``), one per test module."""
     from playwright.sync_api import sync_playwright
-    from test_app_support import launch_chromium
+
+    from cadon_viz.testing import launch_chromium
 
     with sync_playwright() as p:
         b = launch_chromium(p)

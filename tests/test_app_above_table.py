@@ -8,10 +8,10 @@ import time
 import numpy as np
 import pytest
 import torch
-from test_app_support import make_dataset, open_page, served, show_match, wait_text
 from test_data_foreground import K, tilted_table
 
 from cadon_viz.data.foreground import foreground_mask
+from cadon_viz.testing import make_dataset, open_page, served, show_match, wait_text
 from cadon_viz.viz.cache import FrameRecord, above_table_index
 from cadon_viz.viz.matching import match_one
 

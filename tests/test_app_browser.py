@@ -14,7 +14,8 @@ import time
 import cv2
 import numpy as np
 import pytest
-from test_app_support import (
+
+from cadon_viz.testing import (
     CHROMIUM,
     canvas_click,
     free_port,
@@ -25,7 +26,6 @@ from test_app_support import (
     wait_camera,
     wait_text,
 )
-
 from cadon_viz.viz.app import App, AppContext
 from cadon_viz.viz.models import standin_models
 from cadon_viz.viz.pure import uv_to_world

@@ -11,7 +11,9 @@ import time
 import cv2
 import numpy as np
 import pytest
-from test_app_support import (
+
+from cadon_viz.demo import REPO, prepare_demo, shipped_checkpoints, start_app
+from cadon_viz.testing import (
     CHROMIUM,
     canvas_click,
     free_port,
@@ -20,8 +22,6 @@ from test_app_support import (
     wait_camera,
     wait_text,
 )
-
-from cadon_viz.demo import REPO, prepare_demo, shipped_checkpoints, start_app
 from cadon_viz.viz.projections import projection_path
 
 pytestmark = [

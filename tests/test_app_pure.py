@@ -153,7 +153,7 @@ def test_match_one_with_known_answer_models():
 
 
 def test_descriptor_cache_computes_once(tmp_path):
-    from test_app_support import make_dataset
+    from cadon_viz.testing import make_dataset
 
     ds = make_dataset(tmp_path, n_scenes=1, width=32, height=24, n_frames=2, mesh=False)
     frames = FrameCache(ds)
@@ -167,8 +167,7 @@ def test_descriptor_cache_computes_once(tmp_path):
 
 
 def test_graph_node_labels(tmp_path):
-    from test_app_support import make_dataset, make_graph
-
+    from cadon_viz.testing import make_dataset, make_graph
     from cadon_viz.viz.app import AppContext
     from cadon_viz.viz.models import standin_models
     from cadon_viz.viz.panels.graph import node_labels

@@ -32,9 +32,8 @@ from cadon_viz.errors import OptionError
 from cadon_viz.eval.consistency import check_against_dataset
 from cadon_viz.model.checkpoint import CheckpointError
 from cadon_viz.model.infer import DescriptorModel
+from cadon_viz.testing import write_sphere_scene
 from cadon_viz.train.config import TrainConfig
-
-from synthetic import write_sphere_scene
 
 
 @pytest.fixture

@@ -19,9 +19,8 @@ from cadon_viz.data import layout
 from cadon_viz.data.files import atomic_write_yaml
 from cadon_viz.errors import OptionError
 from cadon_viz.sim import settings
+from cadon_viz.testing import write_sphere_scene
 from cadon_viz.viz.listen import check_listen
-
-from synthetic import write_sphere_scene
 
 
 @pytest.fixture

@@ -4,11 +4,11 @@ fixture): the page lists its scenes and switches between them."""
 from __future__ import annotations
 
 import pytest
-from test_app_support import open_page, served, wait_text
 from test_bop_support import write_bop_fixture
 
 from cadon_viz.bop.importer import ImportOptions, import_bop
 from cadon_viz.data import Dataset
+from cadon_viz.testing import open_page, served, wait_text
 
 pytestmark = [pytest.mark.browser]
 

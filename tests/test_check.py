@@ -8,8 +8,7 @@ from cadon_viz.cli import main
 from cadon_viz.data import layout
 from cadon_viz.data.check import check_dataset
 from cadon_viz.data.scene_files import write_depth, write_mask, write_png
-
-from synthetic import write_sphere_scene
+from cadon_viz.testing import write_sphere_scene
 
 
 @pytest.fixture

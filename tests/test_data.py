@@ -15,8 +15,7 @@ from cadon_viz.data.scene_files import (
     write_png,
 )
 from cadon_viz.geometry import intrinsics_from_fov, look_at
-
-from synthetic import write_sphere_scene
+from cadon_viz.testing import write_sphere_scene
 
 
 def test_write_then_read_round_trip(tmp_path):

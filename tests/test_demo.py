@@ -7,7 +7,11 @@ import shutil
 import time
 
 import pytest
-from test_app_support import (
+
+from cadon_viz.data import Dataset
+from cadon_viz.demo import prepare_demo, shipped_checkpoints, start_app
+from cadon_viz.model.network import NetworkConfig
+from cadon_viz.testing import (
     CHROMIUM,
     canvas_click,
     free_port,
@@ -16,10 +20,6 @@ from test_app_support import (
     show_match,
     wait_text,
 )
-
-from cadon_viz.data import Dataset
-from cadon_viz.demo import prepare_demo, shipped_checkpoints, start_app
-from cadon_viz.model.network import NetworkConfig
 from cadon_viz.train.config import TrainConfig
 from cadon_viz.train.loop import run_training
 

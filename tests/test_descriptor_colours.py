@@ -11,6 +11,7 @@ import pytest
 import torch
 
 from cadon_viz.data.scene import Dataset
+from cadon_viz.testing import write_sphere_scene
 from cadon_viz.viz import projections
 from cadon_viz.viz.cache import DescriptorCache, FrameCache
 from cadon_viz.viz.descriptor_colours import (
@@ -23,8 +24,6 @@ from cadon_viz.viz.descriptor_colours import (
 )
 from cadon_viz.viz.models import NamedModel
 from cadon_viz.viz.projections import ProjectionStore, projection_path
-
-from synthetic import write_sphere_scene
 
 MIX = np.random.default_rng(3).normal(size=(5, 3)).astype(np.float32)
 

@@ -51,7 +51,7 @@ def test_benchmark_command_writes_a_valid_file_with_pairs(tiny_sim, tmp_path, ca
 
 
 def test_benchmark_refuses_data_without_ground_truth(tmp_path, capsys):
-    from synthetic import write_sphere_scene
+    from cadon_viz.testing import write_sphere_scene
 
     write_sphere_scene(tmp_path / "ds" / "s", n_frames=1)
     with pytest.raises(SystemExit) as e:

@@ -7,8 +7,7 @@ from cadon_viz.data import Dataset
 from cadon_viz.eval.classify import classify_table, held_out_split, map_clusters, markdown_table
 from cadon_viz.eval.classify import score as classify_score
 from cadon_viz.graph.features import make_featuriser
-
-from synthetic import write_sphere_scene
+from cadon_viz.testing import write_sphere_scene
 
 
 def test_mapping_recovers_a_permutation():

@@ -10,8 +10,7 @@ from cadon_viz.data.keypoints import parse_keypoints
 from cadon_viz.eval.correspondence import evaluate, plot_cdfs
 from cadon_viz.eval.daisy import Daisy
 from cadon_viz.geometry import invert_transform, project, transform_points, visible_in
-
-from synthetic import write_sphere_scene
+from cadon_viz.testing import write_sphere_scene
 
 NORTH = np.array([[0.0, 0.0, 0.1]])  # top of the sphere, seen by every ring camera
 

@@ -128,7 +128,7 @@ def test_landing_command_writes_table_json_and_plot(tiny_sim, tmp_path, capsys):
 
 
 def test_landing_without_clutter_names_the_dataset(tmp_path, capsys):
-    from synthetic import write_sphere_scene
+    from cadon_viz.testing import write_sphere_scene
 
     write_sphere_scene(tmp_path / "ds" / "s", n_frames=2, width=32, height=24)
     with pytest.raises(SystemExit) as e:

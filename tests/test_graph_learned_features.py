@@ -19,8 +19,7 @@ from cadon_viz.graph.learned_features import (
     nt_xent,
     sample_pairs,
 )
-
-from synthetic import write_sphere_scene
+from cadon_viz.testing import write_sphere_scene
 
 TINTS = {"red_0": ((1.0, 0.2, 0.2), "red"), "red_1": ((0.8, 0.3, 0.1), "red"),
          "blue_0": ((0.2, 0.2, 1.0), "blue"), "blue_1": ((0.1, 0.5, 0.9), "blue")}

@@ -14,8 +14,7 @@ from cadon_viz.graph.shape_features import (
     object_points,
     voxel_downsample,
 )
-
-from synthetic import write_sphere_scene
+from cadon_viz.testing import write_sphere_scene
 
 
 def test_object_points_back_project_the_eroded_mask():

@@ -10,15 +10,14 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from test_app_support import CHROMIUM
-from test_label_support import LabelDriver, Server
 
 from cadon_viz.cli import label_main
 from cadon_viz.data import Dataset
 from cadon_viz.data.keypoints import load_keypoints
-from cadon_viz.label.io import load_schema
-from cadon_viz.label.pure import sim_labels
+from cadon_viz.label.schema import load_schema
+from cadon_viz.label.simulation import sim_labels
 from cadon_viz.label.store import LabelKey, LabelStore
+from cadon_viz.testing import CHROMIUM, LabelDriver, Server
 
 pytestmark = [
     pytest.mark.browser,

@@ -25,9 +25,9 @@ from test_label_durability_support import fill, pad, small_disk
 from cadon_viz.cli import label_main
 from cadon_viz.data import Dataset, DatasetError
 from cadon_viz.data.keypoints import load_keypoints
-from cadon_viz.label.io import load_schema
-from cadon_viz.label.pure import sim_labels
+from cadon_viz.label.schema import load_schema
 from cadon_viz.label.session import write_session
+from cadon_viz.label.simulation import sim_labels
 from cadon_viz.label.store import JOURNAL, Edit, Label, LabelKey, LabelStore
 
 SCHEMA = Path(__file__).resolve().parents[1] / "labelling" / "schemas" / "shipped.yaml"

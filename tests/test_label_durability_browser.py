@@ -12,13 +12,12 @@ import time
 from pathlib import Path
 
 import pytest
-from test_app_support import CHROMIUM
 from test_label_durability_support import fill, pad, small_disk
-from test_label_support import LabelDriver, Server
 
 from cadon_viz.cli import label_main
 from cadon_viz.data.keypoints import load_keypoints
 from cadon_viz.label.store import JOURNAL, Edit, Label, LabelKey, LabelStore
+from cadon_viz.testing import CHROMIUM, LabelDriver, Server
 
 pytestmark = [
     pytest.mark.browser,

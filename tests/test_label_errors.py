@@ -175,8 +175,8 @@ def test_a_corrupt_line_is_reported_at_its_real_line_and_offset(tmp_path):
 
 def test_export_records_the_dataset_so_eval_needs_no_dataset_option(tiny_sim, tmp_path):
     from cadon_viz.data import Dataset
-    from cadon_viz.label.io import load_schema
-    from cadon_viz.label.pure import sim_labels
+    from cadon_viz.label.schema import load_schema
+    from cadon_viz.label.simulation import sim_labels
 
     folder = tmp_path / "labels"
     write_session(folder, tiny_sim, SCHEMA)

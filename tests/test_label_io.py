@@ -8,16 +8,12 @@ import yaml
 from cadon_viz.data import Dataset, DatasetError, ObjectInfo, SceneMeta, layout
 from cadon_viz.data.files import atomic_write_yaml
 from cadon_viz.data.keypoints import load_keypoints, save_keypoints
-from cadon_viz.label.io import (
-    edits_from_don_yaml,
-    edits_from_keypoints,
-    export_keypoints,
-    load_schema,
-    progress,
-)
+from cadon_viz.label.export import export_keypoints
+from cadon_viz.label.importing import edits_from_don_yaml, edits_from_keypoints
+from cadon_viz.label.progress import progress
+from cadon_viz.label.schema import load_schema
 from cadon_viz.label.store import Label, LabelKey, LabelStore
-
-from synthetic import write_sphere_scene
+from cadon_viz.testing import write_sphere_scene
 
 SCHEMA = {
     "name": "test",

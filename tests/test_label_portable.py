@@ -12,7 +12,8 @@ from cadon_viz.cli import label_main
 from cadon_viz.data import Dataset, DatasetError, layout
 from cadon_viz.data.files import atomic_write_yaml, read_yaml
 from cadon_viz.data.keypoints import load_keypoints
-from cadon_viz.label.dataref import fingerprint, recipe_of
+from cadon_viz.label.fingerprint import fingerprint
+from cadon_viz.label.recipe import recipe_of
 from cadon_viz.label.session import SESSION, open_dataset, read_session, write_session
 from cadon_viz.label.store import Label, LabelKey, LabelStore
 

@@ -7,10 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from test_app_support import CHROMIUM
-from test_label_support import LabelDriver, Server
 
-from cadon_viz.label.io import load_schema
 from cadon_viz.label.review import (
     KEYS,
     key_script,
@@ -18,7 +15,9 @@ from cadon_viz.label.review import (
     next_proposal,
     proposals,
 )
+from cadon_viz.label.schema import load_schema
 from cadon_viz.label.store import JOURNAL, Label, LabelKey, LabelStore
+from cadon_viz.testing import CHROMIUM, LabelDriver, Server
 
 SCHEMA = Path(__file__).resolve().parents[1] / "labelling" / "schemas" / "shipped.yaml"
 
@@ -55,7 +54,8 @@ def test_proposals_are_reviewed_in_schema_order_then_the_next_image():
 @pytest.mark.skipif(not CHROMIUM.exists(), reason="needs Debian chromium at /usr/bin/chromium")
 def test_keyboard_review_in_a_real_browser(tiny_sim, tmp_path):
     from playwright.sync_api import sync_playwright
-    from test_app_support import launch_chromium
+
+    from cadon_viz.testing import launch_chromium
 
     out = tmp_path / "review"
     server = Server(tiny_sim, SCHEMA, out, annotator="reviewer")

@@ -11,18 +11,17 @@ import yaml
 from cadon_viz.cli import label_main
 from cadon_viz.data import Dataset
 from cadon_viz.label import draw
-from cadon_viz.label.io import ImageProgress, load_schema
-from cadon_viz.label.pure import (
+from cadon_viz.label.frame import (
     image_labels,
     instance_at,
     labelable_objects,
     nearest_label,
     next_name,
-    progress_text,
-    sim_labels,
     snap,
-    step_image,
 )
+from cadon_viz.label.progress import ImageProgress, progress_text, step_image
+from cadon_viz.label.schema import load_schema
+from cadon_viz.label.simulation import sim_labels
 from cadon_viz.label.store import Label, LabelKey
 
 SCHEMA = "labelling/schemas/shipped.yaml"

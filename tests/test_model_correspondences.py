@@ -13,8 +13,8 @@ from cadon_viz.model.correspondences import (
     sample_correspondences,
     valid_pair_matrix,
 )
+from cadon_viz.testing.textured import render, write_textured_scene
 from cadon_viz.train.frames import FrameStore, PairSampler
-from tests.don_scenes import render, write_textured_scene
 
 W, H = 96, 72
 

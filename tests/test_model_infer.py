@@ -19,7 +19,7 @@ from cadon_viz.model.infer import (
     pixel_to_world,
 )
 from cadon_viz.model.network import DenseObjectNet, NetworkConfig
-from tests.don_scenes import OBJECT_CENTER, OBJECT_RADIUS, render
+from cadon_viz.testing.textured import OBJECT_CENTER, OBJECT_RADIUS, render
 
 
 def _planted(h=48, w=64, d=5):

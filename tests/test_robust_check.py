@@ -15,8 +15,7 @@ from bad_input_support import run_cli
 from cadon_viz.data import layout
 from cadon_viz.data.check import check_dataset
 from cadon_viz.data.scene_files import read_depth, read_pose_data
-
-from synthetic import write_sphere_scene
+from cadon_viz.testing import write_sphere_scene
 
 
 @pytest.fixture

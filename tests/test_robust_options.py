@@ -15,8 +15,7 @@ from bad_input_support import error_line, run_cli, small_checkpoint, sphere_benc
 from cadon_viz.data import layout
 from cadon_viz.model.checkpoint import checkpoint_dir
 from cadon_viz.stale import remove_stale_temporaries
-
-from synthetic import write_sphere_scene
+from cadon_viz.testing import write_sphere_scene
 
 
 @pytest.fixture

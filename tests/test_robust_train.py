@@ -17,10 +17,9 @@ from cadon_viz.data import layout
 from cadon_viz.data.scene_files import read_depth, read_pose_data
 from cadon_viz.model.checkpoint import list_checkpoints, load_checkpoint
 from cadon_viz.model.network import NetworkConfig
+from cadon_viz.testing import write_sphere_scene
 from cadon_viz.train.config import TrainConfig, resume_conflicts
 from cadon_viz.train.loop import run_training
-
-from synthetic import write_sphere_scene
 
 SMALL = ["--network.backbone", "resnet18", "--network.no-imagenet", "--no-progress",
          "--checkpoint-every", "1"]

@@ -10,10 +10,9 @@ import pytest
 from cadon_viz.cli import main
 from cadon_viz.model.infer import DescriptorModel
 from cadon_viz.model.network import NetworkConfig
+from cadon_viz.testing import write_sphere_scene
 from cadon_viz.train.config import TrainConfig
 from cadon_viz.train.loop import run_training
-
-from synthetic import write_sphere_scene
 
 
 def test_ship_writes_fp16_weights_and_a_card(tmp_path):

@@ -15,6 +15,7 @@ from cadon_viz.cli import main
 from cadon_viz.data import Dataset
 from cadon_viz.graph.store import SimilarityGraph
 from cadon_viz.model.network import NetworkConfig
+from cadon_viz.testing import write_two_category_spheres
 from cadon_viz.train.class_aware import (
     HardSampler,
     SoftSampler,
@@ -27,8 +28,6 @@ from cadon_viz.train.config import TrainConfig
 from cadon_viz.train.graph_setup import ClassAwareConfig
 from cadon_viz.train.loop import run_training
 from cadon_viz.train.variants import VariantContext, make_variant, step_random
-
-from synthetic import write_two_category_spheres
 
 SMALL = TrainConfig(
     iterations=2, batch_size=2, checkpoint_every=1000, height=36, width=48,

@@ -16,12 +16,11 @@ from cadon_viz.model.correspondences import sample_correspondences
 from cadon_viz.model.loss import term_loss
 from cadon_viz.model.network import NetworkConfig
 from cadon_viz.model.paste import owner_at, paste_objects, placement
+from cadon_viz.testing import write_two_category_spheres
 from cadon_viz.train.config import ClutterConfig, TrainConfig
 from cadon_viz.train.graph_setup import ClassAwareConfig
 from cadon_viz.train.loop import run_training
 from cadon_viz.train.variants import VariantContext, make_variant, step_random
-
-from synthetic import write_two_category_spheres
 
 CPU = torch.device("cpu")
 BASE = TrainConfig(

@@ -13,8 +13,8 @@ import torch.multiprocessing as mp
 
 from cadon_viz.model.infer import DescriptorModel
 from cadon_viz.model.network import NetworkConfig
+from cadon_viz.testing.textured import write_textured_scene
 from cadon_viz.train.config import TrainConfig
-from tests.don_scenes import write_textured_scene
 
 
 def _free_port() -> int:

@@ -18,11 +18,11 @@ from cadon_viz.data import Dataset
 from cadon_viz.model.correspondences import SamplingConfig, sample_correspondences
 from cadon_viz.model.infer import DescriptorModel
 from cadon_viz.model.network import DenseObjectNet, NetworkConfig
+from cadon_viz.testing.textured import write_textured_scene
 from cadon_viz.train.config import TrainConfig
 from cadon_viz.train.frames import FrameStore
 from cadon_viz.train.loop import run_training
 from cadon_viz.train.variants import make_variant, register_variant, variant_names
-from tests.don_scenes import write_textured_scene
 
 W, H = 80, 64
 REPO = Path(__file__).resolve().parents[1]

@@ -6,8 +6,7 @@ import pytest
 from cadon_viz.cli import main
 from cadon_viz.data import Dataset
 from cadon_viz.recon.tsdf import TSDFConfig, fuse, read_ply, reconstruct_scene, simplify
-
-from synthetic import write_sphere_scene
+from cadon_viz.testing import write_sphere_scene
 
 RADIUS = 0.1
 

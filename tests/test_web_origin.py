@@ -12,10 +12,9 @@ from pathlib import Path
 
 import pytest
 from bad_input_support import run_cli
-from test_app_support import free_port, make_dataset, served
-from test_label_support import cadon_label
 
 from cadon_viz.errors import OptionError
+from cadon_viz.testing import cadon_label, free_port, make_dataset, served
 from cadon_viz.web_origin import (
     OriginGuard,
     allowed_origins,

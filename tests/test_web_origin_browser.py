@@ -11,8 +11,16 @@ from functools import partial
 from pathlib import Path
 
 import pytest
-from test_app_support import CHROMIUM, free_port, make_dataset, open_page, served
-from test_label_support import LabelDriver, Server
+
+from cadon_viz.testing import (
+    CHROMIUM,
+    LabelDriver,
+    Server,
+    free_port,
+    make_dataset,
+    open_page,
+    served,
+)
 
 pytestmark = [
     pytest.mark.browser,

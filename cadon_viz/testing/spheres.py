@@ -1,4 +1,4 @@
-"""Analytic RGB-D scenes for tests: a sphere (and optionally a floor) seen by
+"""Analytic RGB-D scenes for the tests: a shaded sphere (and optionally a floor) seen by
 cameras on a ring, rendered exactly by ray casting."""
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
-"""Drives the labelling tool in a real chromium as a person would (this module holds no
-tests): it reads only what the page shows, so it works against a `cadon-label serve`
-subprocess. Used by tests/test_label_browser.py and labelling/label_demo.py.
+"""Drives the labelling tool in a real chromium as a person would: it reads only what the
+page shows, so it works against a `cadon-label serve` subprocess. Used by the labelling
+browser tests, scripts/label_demo.py, scripts/review_bench.py and scripts/soak_labelling.py.
 
 Aiming: the panel shows the frame face on, so canvas position and image pixel are related
 by ``u = a * x + b``, ``v = c * y + d``. :meth:`LabelDriver.calibrate` measures the map with
@@ -18,9 +18,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from test_app_support import free_port, hide_notifications, launch_chromium  # noqa: F401
+from cadon_viz.testing.browser import VIEWPORT, free_port, hide_notifications
 
-VIEWPORT = {"width": 1280, "height": 800}
 _PICKED = re.compile(r"Click (\d+) picked \((-?[\d.]+), (-?[\d.]+)\)")
 _SAVED = re.compile(r"Saved #(\d+)")
 
