@@ -63,8 +63,9 @@ class Task:
 def plan(dataset: Path, clients: int = 2) -> list[list[Task]]:
     """Each client's tasks: the objects of every offered image, dealt out in turn."""
     from cadon_viz.data import Dataset
-    from cadon_viz.label.io import load_schema
-    from cadon_viz.label.pure import labelable_objects, object_title, sim_labels
+    from cadon_viz.label.frame import labelable_objects, object_title
+    from cadon_viz.label.schema import load_schema
+    from cadon_viz.label.simulation import sim_labels
     from cadon_viz.viz.cache import frame_label
 
     ds, schema = Dataset.open(dataset), load_schema(SCHEMA)
@@ -369,8 +370,8 @@ def export(out: Path) -> tuple[int, dict[tuple, tuple[float, float]], str]:
 
 def sim_positions(dataset: Path) -> dict[tuple, tuple[float, float]]:
     from cadon_viz.data import Dataset
-    from cadon_viz.label.io import load_schema
-    from cadon_viz.label.pure import sim_labels
+    from cadon_viz.label.schema import load_schema
+    from cadon_viz.label.simulation import sim_labels
 
     ds, schema = Dataset.open(dataset), load_schema(SCHEMA)
     out = {}

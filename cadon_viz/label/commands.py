@@ -35,9 +35,9 @@ def export(
     from cadon_viz.data import DatasetError
     from cadon_viz.data.files import atomic_write_text
     from cadon_viz.data.keypoints import parse_keypoints, save_keypoints, to_coco
-    from cadon_viz.label.dataref import relative_to
-    from cadon_viz.label.io import export_keypoints, load_schema
-    from cadon_viz.label.session import open_dataset, read_session
+    from cadon_viz.label.export import export_keypoints
+    from cadon_viz.label.schema import load_schema
+    from cadon_viz.label.session import open_dataset, read_session, relative_to
 
     folder = labels or out.parent
     try:
@@ -130,12 +130,8 @@ def import_(
         category: Category of the objects in a Dense Object Nets yaml.
     """
     from cadon_viz.data import Dataset, DatasetError
-    from cadon_viz.label.io import (
-        check_edits,
-        edits_from_don_yaml,
-        edits_from_keypoints,
-        load_schema,
-    )
+    from cadon_viz.label.importing import check_edits, edits_from_don_yaml, edits_from_keypoints
+    from cadon_viz.label.schema import load_schema
     from cadon_viz.label.session import SESSION, open_dataset, read_session, write_session
     from cadon_viz.label.store import LabelStore
 
@@ -188,7 +184,8 @@ def stats(
         schema: Schema yaml (default: from session.yaml).
     """
     from cadon_viz.data import DatasetError
-    from cadon_viz.label.io import load_schema, progress
+    from cadon_viz.label.progress import progress
+    from cadon_viz.label.schema import load_schema
     from cadon_viz.label.session import open_dataset, read_session
     from cadon_viz.label.store import LabelStore
 
@@ -238,12 +235,13 @@ def serve(
     from cadon_viz.data import Dataset, DatasetError
     from cadon_viz.errors import OptionError
     from cadon_viz.label.context import LabelContext
-    from cadon_viz.label.io import load_schema
     from cadon_viz.label.panel import LabelPanel
+    from cadon_viz.label.schema import load_schema
     from cadon_viz.label.session import write_session
     from cadon_viz.label.store import LabelStore
-    from cadon_viz.viz.app import App, AppContext
-    from cadon_viz.viz.listen import check_listen
+    from cadon_viz.viz.address_check import check_listen
+    from cadon_viz.viz.app import App
+    from cadon_viz.viz.context import AppContext
     from cadon_viz.web_origin import check_allow_origins
 
     try:

@@ -11,8 +11,9 @@ from pathlib import Path
 from typing import Literal
 
 from cadon_viz.data.scene import Dataset
-from cadon_viz.label.io import ImageProgress, Schema, progress
-from cadon_viz.label.pure import ImageKey
+from cadon_viz.label.frame import ImageKey
+from cadon_viz.label.progress import ImageProgress, progress
+from cadon_viz.label.schema import Schema
 from cadon_viz.label.store import LabelStore
 
 Kinds = Literal["all", "multi_object", "single_object"]
@@ -56,7 +57,7 @@ class LabelContext:
                 for i in s.indices]
 
     def progress(self) -> list[ImageProgress]:
-        """Labelled / expected keypoints of every offered image (see ``label.io.progress``)."""
+        """Labelled / expected keypoints of every offered image (see ``label.progress``)."""
         rows: list[ImageProgress] = []
         for kind in self.kind_list():
             rows += progress(self.store, self.dataset, self.schema, kind)

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from cadon_viz.label.io import Schema
-from cadon_viz.label.pure import SIMULATION
+from cadon_viz.label.schema import Schema
+from cadon_viz.label.simulation import SIMULATION
 from cadon_viz.label.store import Label, LabelKey
 
 MIN_DISPLAY_WIDTH = 640

@@ -19,8 +19,7 @@ import numpy as np
 from cadon_viz.data.errors import DatasetError
 from cadon_viz.label import draw
 from cadon_viz.label.context import LabelContext, Saved
-from cadon_viz.label.pure import (
-    SIMULATION,
+from cadon_viz.label.frame import (
     ImageKey,
     image_labels,
     instance_at,
@@ -29,20 +28,21 @@ from cadon_viz.label.pure import (
     nearest_label,
     next_name,
     object_title,
-    progress_text,
     snap,
-    step_image,
 )
-from cadon_viz.label.review import Review
+from cadon_viz.label.progress import progress_text, step_image
+from cadon_viz.label.review import PanelHooks, Review
+from cadon_viz.label.simulation import SIMULATION
 from cadon_viz.label.store import Label, LabelKey
 from cadon_viz.viz.cache import frame_label
-from cadon_viz.viz.panels import Panel
-from cadon_viz.viz.pure import ImagePlane, matrix_to_wxyz, ray_to_uv, wall_pose
+from cadon_viz.viz.cameras import matrix_to_wxyz
+from cadon_viz.viz.image_plane import ImagePlane, ray_to_uv, wall_pose
+from cadon_viz.viz.panels.base import Panel
 
 if TYPE_CHECKING:
     import viser
 
-    from cadon_viz.viz.app import AppContext
+    from cadon_viz.viz.context import AppContext
 
 CELL = 1.0  # image width on the wall, metres
 NONE = "(none)"
@@ -93,7 +93,8 @@ class LabelPanel(Panel):
                 "Edit", ("Toggle occluded", "Delete", "Accept", "Accept object"))
             self.history_bg = client.gui.add_button_group("History", ("Undo", "Redo"))
             self.import_btn = client.gui.add_button("Import simulation labels")
-            self.review = Review(self)
+            self.review = Review(client.gui, labels, self._review_hooks(), self.client_key,
+                                 self.images, self.lock)
             self.names_cb = client.gui.add_checkbox("Show names", True)
             self.annotator_txt = client.gui.add_text("Annotator", labels.annotator)
             self.status_md = client.gui.add_markdown("Click the image to label it.")
@@ -109,6 +110,20 @@ class LabelPanel(Panel):
         self.import_btn.on_click(lambda _: self.import_simulation())
         self.names_cb.on_update(lambda _: self._redraw(force=True))
         self.open_image(self.images[0])
+
+    def _review_hooks(self) -> PanelHooks:
+        """What the keyboard review reads from and asks of this panel."""
+        def say(text: str) -> None:
+            self.status_md.content = text
+
+        return PanelHooks(
+            image=lambda: self.image, target=lambda: self.target,
+            object_id=lambda: self.object_id,
+            image_size=lambda: (self.plane.width, self.plane.height),
+            seen_objects=lambda: {o.instance_id for o in self._object_infos},
+            annotator=self._annotator, write=self._write, saved=self._saved,
+            status=lambda: self.status_md.content, say=say, go_to=self.go_to,
+            open_image=self.open_image, select=self.select)
 
     # ----------------------------------------------------------------- selection
 

@@ -24,15 +24,16 @@ typed into a text field (the annotator's name) are left alone.
 from __future__ import annotations
 
 import html
-from typing import TYPE_CHECKING
+import threading
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 from cadon_viz.data.errors import DatasetError
-from cadon_viz.label.pure import SIMULATION, ImageKey, image_labels, sim_labels
+from cadon_viz.label.context import LabelContext
+from cadon_viz.label.frame import ImageKey, image_labels
+from cadon_viz.label.schema import Schema
+from cadon_viz.label.simulation import SIMULATION, sim_labels
 from cadon_viz.label.store import Edit, Label, LabelKey
-
-if TYPE_CHECKING:
-    from cadon_viz.label.io import Schema
-    from cadon_viz.label.panel import LabelPanel
 
 ACCEPT, DELETE, SKIP, NEXT_IMAGE = "Accept & next", "Delete & next", "Skip", "Next image"
 NUDGES = {"←": (-1.0, 0.0), "→": (1.0, 0.0), "↑": (0.0, -1.0), "↓": (0.0, 1.0)}
@@ -121,12 +122,61 @@ def proposals(sims: dict[LabelKey, Label], have: dict[LabelKey, Label],
     return {k: v for k, v in sorted(sims.items()) if k not in have and k.object_id in seen}
 
 
-class Review:
-    """The review controls of one panel (see the module docstring)."""
+@dataclass(frozen=True)
+class PanelHooks:
+    """What :class:`Review` reads from and asks of its labelling panel.
 
-    def __init__(self, panel: LabelPanel):
+    Attributes:
+        image: The frame shown.
+        target: The selected keypoint (None until an object and a name are chosen).
+        object_id: The selected object (None before one is chosen).
+        image_size: ``(width, height)`` of the frame shown, in pixels.
+        seen_objects: Ids of the objects the frame shows.
+        annotator: Who the panel's edits are recorded for.
+        write: Applies one edit (a None label deletes) and says "Saved"; False when it was
+            refused (the panel then says why).
+        saved: Says "Saved" for edits already applied, and redraws.
+        status: The text of the status line.
+        say: Replaces the status line.
+        go_to: Goes to the Prev / Next image (the panel's Go buttons).
+        open_image: Shows a frame.
+        select: Chooses the object and keypoint name (None: the next to do).
+    """
+
+    image: Callable[[], ImageKey]
+    target: Callable[[], LabelKey | None]
+    object_id: Callable[[], int | None]
+    image_size: Callable[[], tuple[int, int]]
+    seen_objects: Callable[[], set[int]]
+    annotator: Callable[[], str]
+    write: Callable[[LabelKey, Label | None, str], bool]
+    saved: Callable[[str], None]
+    status: Callable[[], str]
+    say: Callable[[str], None]
+    go_to: Callable[[str], None]
+    open_image: Callable[[ImageKey], None]
+    select: Callable[[int, str | None], None]
+
+
+class Review:
+    """The review controls of one panel (see the module docstring).
+
+    Args:
+        gui: The browser tab's GUI (``client.gui``), where the controls are added.
+        labels: The shared labelling state (dataset, schema, store).
+        panel: What the review reads from and asks of its panel.
+        client_key: Who imported proposals are journalled for.
+        images: Every frame offered, in order.
+        lock: The panel's lock, held through each decision.
+    """
+
+    def __init__(self, gui, labels: LabelContext, panel: PanelHooks, client_key: str,
+                 images: Sequence[ImageKey], lock: threading.RLock):
+        self.labels = labels
         self.panel = panel
-        gui = panel.client.gui
+        self.client_key = client_key
+        self.images = list(images)
+        self.lock = lock
         self.buttons = gui.add_button_group("Review", (ACCEPT, DELETE, SKIP, NEXT_IMAGE))
         self.nudge = gui.add_button_group("Move 1 px", tuple(NUDGES))
         self.help = gui.add_markdown(HELP)
@@ -137,96 +187,99 @@ class Review:
         self.nudge.on_click(lambda e: self.move_by(*NUDGES[str(e.target.value)]))
 
     def act(self, action: str) -> None:
-        p = self.panel
-        with p.lock:
+        p, store = self.panel, self.labels.store
+        with self.lock:
             if action == NEXT_IMAGE:
                 p.go_to("Next")
                 self.select_next(None)
                 return
             key = self.reviewed_key()
-            label = p.labels.store.get(key) if key is not None else None
+            label = store.get(key) if key is not None else None
             if action == ACCEPT and label is not None and label.annotator == SIMULATION:
-                if not p._write(key, Label(label.category, label.u, label.v, label.visibility,
-                                           p._annotator()), f"accepted `{key.name}`"):
+                if not p.write(key, Label(label.category, label.u, label.v, label.visibility,
+                                          p.annotator()), f"accepted `{key.name}`"):
                     return
             elif action == DELETE and label is not None:
-                if not p._write(key, None, f"deleted `{key.name}` of #{key.object_id}"):
+                if not p.write(key, None, f"deleted `{key.name}` of #{key.object_id}"):
                     return
             self.select_next(key)
 
     def reviewed_key(self) -> LabelKey | None:
         """The selected proposal, else the announced one (while a dropdown settles after
         the last key), else the selected keypoint."""
-        p = self.panel
-        target = p.target
+        target = self.panel.target()
         for key in (target, self.key):
-            label = p.labels.store.get(key) if key is not None else None
+            label = self.labels.store.get(key) if key is not None else None
             if label is not None and label.annotator == SIMULATION \
-                    and (key.scene, key.frame) == p.image:
+                    and (key.scene, key.frame) == self.panel.image():
                 return key
         return target
 
     def move_by(self, du: float, dv: float) -> None:
         """Moves the selected keypoint by ``(du, dv)`` pixels (kept inside the image)."""
         p = self.panel
-        with p.lock:
-            key = p.target
-            label = p.labels.store.get(key) if key is not None else None
+        with self.lock:
+            key = p.target()
+            label = self.labels.store.get(key) if key is not None else None
             if label is None:
-                p.status_md.content = "The selected keypoint has no label to move."
+                p.say("The selected keypoint has no label to move.")
                 return
-            u = min(max(label.u + du, -0.5), p.plane.width - 0.6)
-            v = min(max(label.v + dv, -0.5), p.plane.height - 0.6)
-            p._write(key, Label(label.category, u, v, label.visibility, p._annotator()),
-                     f"moved `{key.name}` of #{key.object_id} to ({u:.1f}, {v:.1f})")
+            width, height = p.image_size()
+            u = min(max(label.u + du, -0.5), width - 0.6)
+            v = min(max(label.v + dv, -0.5), height - 0.6)
+            p.write(key, Label(label.category, u, v, label.visibility, p.annotator()),
+                    f"moved `{key.name}` of #{key.object_id} to ({u:.1f}, {v:.1f})")
 
     def import_proposals(self) -> None:
         """Adds this frame's simulation labels as proposals where it has no label yet,
         then selects the first proposal of the chosen object."""
-        p = self.panel
-        with p.lock:
+        p, store = self.panel, self.labels.store
+        with self.lock:
+            image = p.image()
             try:
-                sims = sim_labels(p.ctx.dataset.scene(p.image[0]), p.image[1], p.schema)
+                sims = sim_labels(self.labels.dataset.scene(image[0]), image[1],
+                                  self.labels.schema)
             except DatasetError as e:
-                p.status_md.content = f"No simulation labels here: {e}"
+                p.say(f"No simulation labels here: {e}")
                 return
-            have = image_labels(p.labels.store.labels(), p.image)
-            new = [Edit(k, v, p.client_key) for k, v in
-                   proposals(sims, have, {o.instance_id for o in p._object_infos}).items()]
+            have = image_labels(store.labels(), image)
+            new = [Edit(k, v, self.client_key) for k, v in
+                   proposals(sims, have, p.seen_objects()).items()]
             try:
-                p.labels.store.apply_many(new)
+                store.apply_many(new)
             except (OSError, DatasetError) as e:
-                p.status_md.content = f"**NOT saved**: {e}"
+                p.say(f"**NOT saved**: {e}")
                 return
-            p._saved(f"imported {len(new)} simulation labels (kept {len(have)} existing); "
-                     "review them: Enter accepts, x deletes, a click moves")
-            self.select_first(p.object_id)
+            p.saved(f"imported {len(new)} simulation labels (kept {len(have)} existing); "
+                    "review them: Enter accepts, x deletes, a click moves")
+            self.select_first(p.object_id())
 
     def select_first(self, object_id: int | None) -> None:
         """Selects the first proposal of ``object_id`` (else of the image), if any."""
-        p = self.panel
-        here = image_labels(p.labels.store.labels(), p.image)
+        schema = self.labels.schema
+        labels = self.labels.store.labels()
+        here = image_labels(labels, self.panel.image())
         mine = {k: v for k, v in here.items() if k.object_id == object_id}
-        key = next_proposal(mine, p.schema, None) or next_proposal(here, p.schema, None)
+        key = next_proposal(mine, schema, None) or next_proposal(here, schema, None)
         if key is not None:
-            p.select(key.object_id, key.name)
-            self.announce(key, p.labels.store.labels())
+            self.panel.select(key.object_id, key.name)
+            self.announce(key, self.labels.store.labels())
 
     def select_next(self, after: LabelKey | None) -> None:
         """Selects the next proposal of this image, else opens the next image with one."""
-        p = self.panel
-        labels = p.labels.store.labels()
-        here = image_labels(labels, p.image)
-        key = next_proposal(here, p.schema, after)
+        p, schema = self.panel, self.labels.schema
+        labels = self.labels.store.labels()
+        here = image_labels(labels, p.image())
+        key = next_proposal(here, schema, after)
         if key is None:
-            image = next_image_with_proposals(labels, p.images, p.image)
+            image = next_image_with_proposals(labels, self.images, p.image())
             if image is None:  # keep the "Saved" of the last decision in view
-                p.status_md.content = f"{p.status_md.content} · No proposals left to review."
+                p.say(f"{p.status()} · No proposals left to review.")
                 self.current.content = "No proposals left to review."
                 return
             p.open_image(image)
             here = image_labels(labels, image)
-            key = next_proposal(here, p.schema, None)
+            key = next_proposal(here, schema, None)
         p.select(key.object_id, key.name)
         self.announce(key, labels)
 

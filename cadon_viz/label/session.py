@@ -1,7 +1,8 @@
 """The labelling folder: its journal plus ``session.yaml`` naming the dataset and schema.
 
 ``session.yaml`` names both portably (paths relative to the labelling folder) and
-records the dataset's generator recipe and fingerprint (:mod:`cadon_viz.label.dataref`)::
+records the dataset's generator recipe (:mod:`cadon_viz.label.recipe`) and fingerprint
+(:mod:`cadon_viz.label.fingerprint`)::
 
     format: cadon-label.session/2
     dataset:
@@ -26,7 +27,8 @@ from typing import Any
 from cadon_viz.data.errors import DatasetError
 from cadon_viz.data.files import atomic_write_yaml, read_yaml
 from cadon_viz.data.scene import Dataset
-from cadon_viz.label.dataref import Recipe, check_matches, fingerprint, recipe_of, relative_to
+from cadon_viz.label.fingerprint import check_matches, fingerprint
+from cadon_viz.label.recipe import Recipe, recipe_of
 
 SESSION = "session.yaml"
 FORMAT = "cadon-label.session/2"
@@ -162,3 +164,9 @@ def _generate(root: Path, recipe: Recipe) -> None:
                          recipe.meshes, recipe.categories)
     except ValueError as e:
         raise DatasetError(root, f"cannot recreate the dataset: {e}") from None
+
+
+def relative_to(folder: Path, target: Path) -> str:
+    """``target`` as a POSIX path relative to ``folder`` (both made absolute first), as the
+    session file and an exported keypoints.json record it."""
+    return Path(os.path.relpath(os.path.abspath(target), os.path.abspath(folder))).as_posix()

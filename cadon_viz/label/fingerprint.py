@@ -1,5 +1,5 @@
-"""How a labelling folder names its dataset portably: a path relative to the folder, the
-generator recipe that recreates a simulated dataset, and a content fingerprint.
+"""The content fingerprint that tells whether a dataset is the one a labelling folder was
+made on.
 
 The fingerprint is a SHA-256 over what fixes where every keypoint lies in every image:
 for each scene (in name order) its name, kind, split and objects with their poses
@@ -14,85 +14,14 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import shlex
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from cadon_viz.data.errors import DatasetError
 from cadon_viz.data.scene import Dataset, Scene
+from cadon_viz.label.recipe import RECIPE_KEYS, Recipe, recipe_of
 
-RECIPE_KEYS = ("preset", "seed", "width", "height", "meshes", "categories")
 _DIGITS = 6
-
-
-@dataclass(frozen=True)
-class Recipe:
-    """The ``cadon-viz generate`` settings of a simulated dataset."""
-
-    preset: str
-    seed: int
-    width: int
-    height: int
-    meshes: str | None = None
-    categories: str | None = None
-
-    def to_dict(self) -> dict[str, Any]:
-        return {k: getattr(self, k) for k in RECIPE_KEYS if getattr(self, k) is not None}
-
-    @staticmethod
-    def from_dict(raw: Any, where: Path) -> Recipe:
-        """Parses a recorded recipe; raises :class:`DatasetError` naming ``where``."""
-        try:
-            return Recipe(str(raw["preset"]), _int(raw["seed"]), _int(raw["width"]),
-                          _int(raw["height"]),
-                          *(str(raw[k]) if raw.get(k) else None for k in RECIPE_KEYS[4:]))
-        except (TypeError, KeyError, ValueError):
-            raise DatasetError(where, "dataset.generator needs preset, seed, width and "
-                                      f"height (integers), not {raw!r}") from None
-
-    def command(self, out: Path) -> str:
-        """The ``cadon-viz generate`` command line that recreates the dataset in ``out``."""
-        args = ["cadon-viz", "generate", "--out", _shown(out), "--preset", self.preset,
-                "--seed", str(self.seed), "--width", str(self.width),
-                "--height", str(self.height)]
-        if self.meshes:
-            args += ["--meshes", self.meshes, "--categories", self.categories or "CATEGORIES"]
-        return shlex.join(args)
-
-
-def _int(value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ValueError(value)
-    return value
-
-
-def _shown(path: Path) -> str:
-    """``path`` relative to the working directory when it lies below it, else absolute."""
-    resolved = Path(os.path.abspath(path))
-    try:
-        return str(resolved.relative_to(Path.cwd()))
-    except ValueError:
-        return str(resolved)
-
-
-def recipe_of(dataset: Dataset) -> Recipe | None:
-    """The generator settings recorded in the dataset's ``scene.yaml`` files (None for a
-    dataset that was not generated, or whose scenes disagree)."""
-    found = set()
-    for scene in dataset.scenes:
-        gen = (scene.meta.ground_truth or {}).get("generator")
-        if not isinstance(gen, dict):
-            return None
-        found.add(tuple(gen.get(k) for k in RECIPE_KEYS))
-    if len(found) != 1:
-        return None
-    values = dict(zip(RECIPE_KEYS, found.pop(), strict=True))
-    try:
-        return Recipe.from_dict(values, dataset.root)
-    except DatasetError:
-        return None
 
 
 def _rounded(value: Any) -> Any:
@@ -130,11 +59,6 @@ def fingerprint(dataset: Dataset) -> str:
         text = json.dumps(scene_record(scene), sort_keys=True, separators=(",", ":"))
         digest.update(text.encode("utf-8") + b"\n")
     return f"sha256:{digest.hexdigest()}"
-
-
-def relative_to(folder: Path, target: Path) -> str:
-    """``target`` as a POSIX path relative to ``folder`` (both made absolute first)."""
-    return Path(os.path.relpath(os.path.abspath(target), os.path.abspath(folder))).as_posix()
 
 
 def check_matches(dataset: Dataset, recorded: str, recipe: Recipe | None, where: Path) -> None:
