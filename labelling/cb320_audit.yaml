@@ -1,7 +1,7 @@
 # Verdicts by eye on a random sample of cb320's visible simulation proposals, given in the
-# browser by labelling/review_bench.py --audit (before its rules). The sample: 50
+# browser by scripts/review_bench.py --audit (before its rules). The sample: 50
 # multi-object and 50 single-object proposals marked visible, drawn with seed 16 by
-# `labelling/crops.py audit --dataset data/cb320 --n 100 --out /tmp/audit`, which shows
+# `scripts/crops.py audit --dataset data/cb320 --n 100 --out /tmp/audit`, which shows
 # each enlarged (the whole object, and 24x24 pixels at 9x with a 5-pixel grid) with a ring
 # around the proposal. Judged: does the point sit on the named part? Corners and edges
 # of books were named from the cover print (title box at the head, spine on the left of

@@ -1,5 +1,5 @@
 # Hand-placed from scratch on labelling/cb320's dataset (320x240), without the simulation's
-# labels; labelling/label_demo.py clicks each of them in the browser.
+# labels; scripts/label_demo.py clicks each of them in the browser.
 #
 # Lid centres (the first 7): cans whose lid faces the camera, recognised by the pull tab, at
 # the centre of the lid's ellipse as read off a crop enlarged 6x with a 5-pixel grid.
@@ -9,7 +9,7 @@
 # the tail, and on the front cover the spine is on the left when the title reads upright
 # (on the back, on the right). Each position is the vertex of the cover's coloured region
 # as read off 25x25-pixel windows enlarged 12x with every 5th coordinate written
-# (labelling/crops.py objects / corners / zoom; the windows are placed at the corners of
+# (scripts/crops.py objects / corners / zoom; the windows are placed at the corners of
 # the object's outline in the instance mask), then checked with a cross drawn at the
 # position on a 15x15 window and moved by eye where the cross was off the vertex (17 of
 # the 43, by 0.3 to 1 px).

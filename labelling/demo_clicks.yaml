@@ -1,5 +1,5 @@
 # Where the keypoints of the hand-labelled demo benchmark are, decided by looking at the
-# images (160x120, viewed enlarged with a pixel grid); labelling/label_demo.py clicks each
+# images (160x120, viewed enlarged with a pixel grid); scripts/label_demo.py clicks each
 # of them in the browser. Only keypoints that could be placed with confidence are listed:
 # ends of a can whose lid faces the camera, mug rims and handles where the handle shows
 # which way the mug points, and book corners whose names the cover's print makes certain.

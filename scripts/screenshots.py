@@ -13,12 +13,10 @@ click's best match landed on (the dataset's instance masks, to report only).
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "tests"))
 
 
 def print_landing(data: Path, source, targets, results) -> None:
@@ -59,7 +57,7 @@ def shoot_descriptor_views(page, session, out: Path) -> None:
 def shoot_scene_descriptors(page, session, out: Path) -> None:
     """The Scenes panel's reconstruction in the last model's descriptor colours (frustums
     and point cloud hidden, so the mesh shows whole)."""
-    from test_app_support import wait_camera, wait_text
+    from cadon_viz.testing import wait_camera, wait_text
 
     scenes = session.scenes
     session.show("Scenes")
@@ -83,7 +81,9 @@ def main() -> None:
     args = parser.parse_args()
 
     from playwright.sync_api import sync_playwright
-    from test_app_support import (
+
+    from cadon_viz.demo import prepare_demo, start_app
+    from cadon_viz.testing import (
         canvas_click,
         free_port,
         launch_chromium,
@@ -92,8 +92,6 @@ def main() -> None:
         wait_camera,
         wait_text,
     )
-
-    from cadon_viz.demo import prepare_demo, start_app
 
     t0 = time.perf_counter()
     if prepare_demo(args.data, progress=False):

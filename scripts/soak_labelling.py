@@ -35,7 +35,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))  # the chromium drivers of the browser tests
 
 SCHEMA = ROOT / "labelling" / "schemas" / "shipped.yaml"
 ANNOTATOR = "soak"
@@ -219,7 +218,7 @@ class Client:
 
     def open(self, url: str) -> None:
         """(Re)opens the tab on the server at ``url`` and calibrates its clicks."""
-        from test_label_support import LabelDriver, hide_notifications
+        from cadon_viz.testing import LabelDriver, hide_notifications
 
         if self.driver is not None:  # the same address: a reload, from the browser's cache
             try:
@@ -351,9 +350,8 @@ ALL_TASKS: list[list[Task]] = []
 
 def export(out: Path) -> tuple[int, dict[tuple, tuple[float, float]], str]:
     """Runs `cadon-label export`; returns its status, the exported keypoints and output."""
-    from test_label_support import cadon_label
-
     from cadon_viz.data.keypoints import load_keypoints
+    from cadon_viz.testing import cadon_label
 
     target = out / "keypoints.json"
     done = subprocess.run([*cadon_label(), "export", str(target)], capture_output=True,
@@ -396,7 +394,7 @@ class _Tabs:
 
 def start_server(dataset: Path, out: Path, ledger: Ledger, port: int):
     """``cadon-label serve`` on ``port`` (it binds with SO_REUSEADDR, as after a kill)."""
-    from test_label_support import Server
+    from cadon_viz.testing import Server
 
     Path(tempfile.gettempdir(), f"cadon_label_serve_{port}.log").unlink(missing_ok=True)
     server = Server(dataset, SCHEMA, out, port=port, annotator=ANNOTATOR)
@@ -430,8 +428,8 @@ def soak(args: argparse.Namespace, dataset: Path, disk: Path, full_disk: bool,
          ledger: Ledger, summary: dict) -> None:
     """The clicking, killing and filling; fills ``summary`` and ``ledger``."""
     from playwright.sync_api import sync_playwright
-    from test_app_support import CHROMIUM, CHROMIUM_ARGS
-    from test_label_support import VIEWPORT, free_port
+
+    from cadon_viz.testing import CHROMIUM, CHROMIUM_ARGS, VIEWPORT, free_port
 
     out = disk / "labels"
     rng = random.Random(args.seed)

@@ -1,5 +1,5 @@
-"""The decision rules and the audit file of labelling/review_bench.py, and the outline
-corners of labelling/crops.py (no browser, no dataset)."""
+"""The decision rules and the audit file of scripts/review_bench.py, and the outline
+corners of scripts/crops.py (no browser, no dataset)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "labelling"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
 
 from crops import crop, outline_corners  # noqa: E402
 from review_bench import decide, load_audit  # noqa: E402

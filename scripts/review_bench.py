@@ -11,7 +11,7 @@ wall-clock time between the first and the last "Saved").
 Where the decisions come from (the panel says which proposal is selected):
 
 - ``--audit FILE``: verdicts given by eye before the review, for a random sample of the
-  proposals (labelling/crops.py ``audit`` draws it and shows each one enlarged):
+  proposals (scripts/crops.py ``audit`` draws it and shows each one enlarged):
   ``accept``, ``delete`` or ``[u, v]`` (move there). They are given like any other
   decision, and take precedence over the rules below.
 - mask rule: a proposal marked visible whose pixel the frame's instance mask gives to
@@ -25,7 +25,7 @@ Where the decisions come from (the panel says which proposal is selected):
 
     .venv/bin/cadon-viz generate --out data/cb320 --preset cans-books --seed 0 \\
         --width 320 --height 240
-    .venv/bin/python labelling/review_bench.py --dataset data/cb320 --out labelling/cb320 \\
+    .venv/bin/python scripts/review_bench.py --dataset data/cb320 --out labelling/cb320 \\
         --audit labelling/cb320_audit.yaml
 """
 
@@ -40,15 +40,12 @@ from pathlib import Path
 
 import numpy as np
 
+from cadon_viz.data import Dataset
+from cadon_viz.eval.benchmark import read_sim_keypoints
+from cadon_viz.testing import LabelDriver, Server, launch_chromium
+from cadon_viz.viz.cache import frame_label
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
-
-from test_app_support import launch_chromium  # noqa: E402
-from test_label_support import LabelDriver, Server  # noqa: E402
-
-from cadon_viz.data import Dataset  # noqa: E402
-from cadon_viz.eval.benchmark import read_sim_keypoints  # noqa: E402
-from cadon_viz.viz.cache import frame_label  # noqa: E402
 
 SCHEMA = ROOT / "labelling" / "schemas" / "shipped.yaml"
 _REVIEWING = re.compile(r"Reviewing (\S+) of #(\d+): (\d+) proposals left")

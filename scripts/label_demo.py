@@ -7,7 +7,7 @@ the canvas, waiting for "Saved" each time. Then exports keypoints.json and compa
 labels with the simulated ground truth (mean / median / max pixel distance).
 
     .venv/bin/cadon-viz generate --out /tmp/demo --preset demo --seed 0
-    .venv/bin/python labelling/label_demo.py --dataset /tmp/demo
+    .venv/bin/python scripts/label_demo.py --dataset /tmp/demo
 
 Options: --out (labelling/demo), --corrections (a second pass), --annotator, --kinds,
 --screenshot PATH (the panel after the last image), --review SCENE:FRAME (also import
@@ -25,18 +25,16 @@ from pathlib import Path
 
 import yaml
 
+from cadon_viz.cli import label_main
+from cadon_viz.data import Dataset
+from cadon_viz.label.frame import labelable_objects, object_title
+from cadon_viz.label.schema import load_schema
+from cadon_viz.label.simulation import sim_labels
+from cadon_viz.label.store import LabelStore
+from cadon_viz.testing import LabelDriver, Server, launch_chromium
+from cadon_viz.viz.cache import frame_label
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
-
-from test_app_support import launch_chromium  # noqa: E402
-from test_label_support import LabelDriver, Server  # noqa: E402
-
-from cadon_viz.cli import label_main  # noqa: E402
-from cadon_viz.data import Dataset  # noqa: E402
-from cadon_viz.label.io import load_schema  # noqa: E402
-from cadon_viz.label.pure import labelable_objects, object_title, sim_labels  # noqa: E402
-from cadon_viz.label.store import LabelStore  # noqa: E402
-from cadon_viz.viz.cache import frame_label  # noqa: E402
 
 SCHEMA = ROOT / "labelling" / "schemas" / "shipped.yaml"
 

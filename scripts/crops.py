@@ -16,8 +16,8 @@ keypoints from scratch (labelling/cb320_hand_clicks.yaml).
 In both, image coordinate ``u`` is the centre of pixel column ``u`` (as in the tool); grid
 lines run through pixel centres every 5 pixels, darker every 10.
 
-    .venv/bin/python labelling/crops.py audit --dataset data/cb320 --n 100 --out /tmp/audit
-    .venv/bin/python labelling/crops.py objects --dataset data/cb320 \\
+    .venv/bin/python scripts/crops.py audit --dataset data/cb320 --n 100 --out /tmp/audit
+    .venv/bin/python scripts/crops.py objects --dataset data/cb320 \\
         --images clutter_003:2 seq_005_can_03:7 --out /tmp/hand
 
 ``corners``: the same windows at the corners of an object's outline in the instance mask
@@ -29,7 +29,7 @@ to see whether it sits on the vertex it names (and move it by eye where not).
 ``zoom``: 25x25-pixel windows at 12x around rough positions read off those crops, with
 every 5th coordinate written, to read a position to a fraction of a pixel:
 
-    .venv/bin/python labelling/crops.py zoom --dataset data/cb320 --out /tmp/z.png \\
+    .venv/bin/python scripts/crops.py zoom --dataset data/cb320 --out /tmp/z.png \\
         --at test_001_book_05:0:178:57
 """
 
@@ -37,21 +37,21 @@ from __future__ import annotations
 
 import argparse
 import random
-import sys
 from pathlib import Path
 
 import numpy as np
 import yaml
 from PIL import Image, ImageDraw
 
+# review_bench.py lies beside this script: Python puts a script's folder on sys.path
+from review_bench import chosen_frames
+
+from cadon_viz.data import Dataset
+from cadon_viz.label.frame import labelable_objects
+from cadon_viz.label.schema import load_schema
+from cadon_viz.label.simulation import sim_labels
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "labelling"))
-
-from review_bench import chosen_frames  # noqa: E402
-
-from cadon_viz.data import Dataset  # noqa: E402
-from cadon_viz.label.io import load_schema  # noqa: E402
-from cadon_viz.label.pure import labelable_objects, sim_labels  # noqa: E402
 
 SCHEMA = ROOT / "labelling" / "schemas" / "shipped.yaml"
 
