@@ -2,7 +2,9 @@
 
 Each command function lives in the ``commands`` module of its stage and keeps
 heavy imports (torch, open3d, pybullet, viser) inside its body, so ``--help``
-stays fast.
+stays fast. :data:`COMMANDS` and :data:`LABEL_COMMANDS` are
+:class:`cadon_viz.registry.LazyRegistry` tables of ``"module:function"`` names; a group
+of commands (``cadon-viz eval ...``) is a table of its own.
 
 Whatever a command raises that the user can fix (a :class:`cadon_viz.errors.UserError`,
 an option out of range while the options are read, an operating-system error such as a
@@ -12,19 +14,20 @@ status 1; Ctrl+C prints one line with status 130.
 
 from __future__ import annotations
 
-import importlib
 import os
 import shlex
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import tyro
 
 from cadon_viz.errors import UserError, os_error_message
+from cadon_viz.registry import LazyRegistry
 
-# name -> "module:function"; nested groups (``cadon-viz eval ...``) are dicts.
-COMMANDS: dict[str, Any] = {
+Commands = LazyRegistry[Any]
+
+COMMANDS: Commands = Commands("command", {
     "demo": "cadon_viz.demo:demo",
     "check": "cadon_viz.data.commands:check",
     "reconstruct": "cadon_viz.recon.commands:reconstruct",
@@ -32,25 +35,27 @@ COMMANDS: dict[str, Any] = {
     "generate": "cadon_viz.sim.commands:generate",
     "graph": "cadon_viz.graph.commands:graph",
     "benchmark": "cadon_viz.eval.commands:benchmark",
-    "eval": {
+    "eval": Commands("command", {
         "correspondence": "cadon_viz.eval.commands:correspondence",
         "classify": "cadon_viz.eval.commands:classify",
         "tsne": "cadon_viz.eval.commands:tsne",
         "landing": "cadon_viz.eval.commands:landing",
-    },
+    }),
     "train": "cadon_viz.train.commands:train",
     "report": "cadon_viz.eval.commands:report",
     "ship": "cadon_viz.model.commands:ship",
     "import-bop": "cadon_viz.bop.commands:import_bop",
     "export-bop": "cadon_viz.bop.commands:export_bop",
-}
+})
+"""``cadon-viz``'s commands: name -> ``"module:function"``, or a group's table."""
 
-LABEL_COMMANDS: dict[str, Any] = {
+LABEL_COMMANDS: Commands = Commands("command", {
     "serve": "cadon_viz.label.commands:serve",
     "export": "cadon_viz.label.commands:export",
     "import": "cadon_viz.label.commands:import_",
     "stats": "cadon_viz.label.commands:stats",
-}
+})
+"""``cadon-label``'s commands."""
 
 
 _invocation: list[str] = []
@@ -61,19 +66,14 @@ def invocation() -> str:
     return shlex.join(_invocation)
 
 
-def _resolve(spec: str) -> Callable[..., Any]:
-    module, _, name = spec.partition(":")
-    return getattr(importlib.import_module(module), name)
-
-
-def _run(table: dict[str, Any], prog: str, args: Sequence[str] | None) -> Any:
+def _run(table: Commands, prog: str, args: Sequence[str] | None) -> Any:
     args = list(sys.argv[1:] if args is None else args)
-    groups = {k: v for k, v in table.items() if isinstance(v, dict)}
+    groups = {k: table.peek(k) for k in table if isinstance(table.peek(k), LazyRegistry)}
     if args and args[0] in groups:
         return _run(groups[args[0]], f"{prog} {args[0]}", args[1:])
     if args and not args[0].startswith("-") and args[0] not in table:
         _unknown(prog, args[0], table)  # tyro prints the top-level help for NAME --help
-    leaves = {k: _resolve(v) for k, v in table.items() if isinstance(v, str)}
+    leaves = {k: table.get(k) for k in table if k not in groups}
     description = None
     if groups:
         description = "Command groups: " + ", ".join(
@@ -98,7 +98,7 @@ def _run(table: dict[str, Any], prog: str, args: Sequence[str] | None) -> Any:
     return result
 
 
-def _unknown(prog: str, name: str, table: dict[str, Any]) -> None:
+def _unknown(prog: str, name: str, table: Commands) -> None:
     """Says that ``name`` is no command of ``prog`` (naming them) and exits with status 2."""
     print(f"ERROR {prog} {name}: unknown command; the commands are "
           f"{', '.join(table)} (see {prog} --help)", file=sys.stderr)

@@ -11,14 +11,14 @@ built-in ones need no trained DON:
 
 Adding one (e.g. ``masked-descriptor`` or a contrastive CNN): subclass :class:`Featuriser`,
 write a factory ``make(config: FeaturiserConfig) -> Featuriser`` and either add one line
-``"name": "module:make"`` to :data:`FEATURISERS` or call :func:`register_featuriser`.
+``"name": "module:make"`` to :data:`FEATURISERS` (a :class:`cadon_viz.registry.LazyRegistry`)
+or call :func:`register_featuriser`.
 A featuriser that must learn from the training sequences first (the contrastive CNN)
 overrides :meth:`Featuriser.fit`, which :func:`featurise_sequences` calls before featurising.
 """
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +28,7 @@ import torch
 
 from cadon_viz.data import Frame, Scene
 from cadon_viz.data.scene import evenly_spaced
+from cadon_viz.registry import LazyRegistry
 
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
@@ -230,20 +231,20 @@ def _make_resnet_imagenet(config: FeaturiserConfig) -> Featuriser:
 
 Factory = Callable[[FeaturiserConfig], Featuriser]
 
-FEATURISERS: dict[str, str | Factory] = {
+FEATURISERS: LazyRegistry[Factory] = LazyRegistry("featuriser", {
     "raw": _make_raw,
     "resnet50-random": _make_resnet_random,
     "resnet50-imagenet": _make_resnet_imagenet,
     "masked-descriptor": "cadon_viz.graph.learned_features:make_masked_descriptor",
     "contrastive": "cadon_viz.graph.learned_features:make_contrastive",
     "shape-colour": "cadon_viz.graph.shape_features:make_shape_colour",
-}
+}, allow_replace=True)
 """name -> factory, or ``"module:function"`` resolved on first use (keeps imports lazy)."""
 
 
 def register_featuriser(name: str, factory: str | Factory) -> None:
     """Adds (or replaces) a featuriser factory under ``name``."""
-    FEATURISERS[name] = factory
+    FEATURISERS.add(name, factory)
 
 
 def available_featurisers() -> list[str]:
@@ -260,11 +261,7 @@ def make_featuriser(name: str, config: FeaturiserConfig | None = None) -> Featur
         raise FeaturiserError(
             f"unknown featuriser {name!r}; available: {', '.join(available_featurisers())}"
         )
-    factory = FEATURISERS[name]
-    if isinstance(factory, str):
-        module, _, attr = factory.partition(":")
-        factory = getattr(importlib.import_module(module), attr)
-    return factory(config or FeaturiserConfig())
+    return FEATURISERS.get(name)(config or FeaturiserConfig())
 
 
 @dataclass(frozen=True, eq=False)

@@ -8,12 +8,16 @@ from typing import Annotated, Literal
 import tyro
 
 from cadon_viz.train.config import DEFAULT_CONFIG, TrainConfig
+from cadon_viz.train.variants import VARIANTS
+
+VariantName = Literal[VARIANTS.names()]  # type: ignore[valid-type]
+"""The choices of ``--variant``: the names registered in :data:`VARIANTS` on import."""
 
 
 def train(
     dataset: tyro.conf.Positional[Path],
     out: Path,
-    variant: Literal["don", "don-hard", "don-soft", "don-gt", "don-soft-gt"] = "don",
+    variant: VariantName = "don",
     config: Annotated[TrainConfig, tyro.conf.arg(name="")] = DEFAULT_CONFIG,
     rerun: Path | None = None,
     rerun_live: bool = False,

@@ -4,21 +4,21 @@ A variant turns a step's random numbers into a :class:`Batch`: a stack of
 images plus loss terms over pixel pairs of those images (matches, non-matches,
 optionally weighted). The loop runs the network once over ``batch.images`` and
 sums the terms, so a new variant only decides *which pixels* to pull together
-or push apart. Register one with (the built-in class-aware ones are named in :data:`_VARIANTS` and
-imported on first use)::
+or push apart. Register one under a new name (see docs/training.md)::
 
-    @register_variant("don-soft")
-    def _make(context: VariantContext) -> Variant:
-        return SoftSampler(context)
+    @register_variant("don-matches-only")
+    def make_matches_only(context: VariantContext) -> Variant:
+        return MatchesOnly(context)
 
-``don`` (plain Dense Object Nets) is defined here; the class-aware variants
-(don-hard, don-soft, don-gt, don-soft-gt) add extra ``nonmatch`` terms between
-images of different objects, with a confidence as the term's weight.
+The built-in variants are the entries of :data:`VARIANTS`, each a ``"module:function"``
+imported on first use. ``don`` (plain Dense Object Nets) is defined here; the class-aware
+variants (don-hard, don-soft, don-gt, don-soft-gt), in ``class_aware.py``, which builds on
+this module, add extra ``nonmatch`` terms between images of different objects, with a
+confidence as the term's weight.
 """
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -31,6 +31,7 @@ from cadon_viz.data import Dataset, DatasetError, Scene
 from cadon_viz.model.augment import augment_pairs
 from cadon_viz.model.correspondences import Correspondences, PixelPairs, sample_correspondences
 from cadon_viz.model.loss import LossConfig, PairTerm
+from cadon_viz.registry import LazyRegistry
 from cadon_viz.train.clutter import ClutterPairs, clutter_pairs
 from cadon_viz.train.config import TrainConfig
 from cadon_viz.train.frames import FrameStore, PairSampler
@@ -101,41 +102,37 @@ class VariantContext:
 
 
 VariantFactory = Callable[[VariantContext], Variant]
-_VARIANTS: dict[str, VariantFactory | str] = {
-    name: f"cadon_viz.train.class_aware:{factory}"
-    for name, factory in (("don-hard", "make_hard"), ("don-gt", "make_gt"),
-                          ("don-soft", "make_soft"), ("don-soft-gt", "make_soft_gt"))
-}
-"""name -> factory, or ``"module:function"`` imported on first use: the class-aware variants
-live in ``class_aware.py``, which builds on this module, so this one names them instead of
-importing them."""
+
+VARIANTS: LazyRegistry[VariantFactory] = LazyRegistry("training variant", {
+    "don": "cadon_viz.train.variants:make_don",
+    "don-hard": "cadon_viz.train.class_aware:make_hard",
+    "don-soft": "cadon_viz.train.class_aware:make_soft",
+    "don-gt": "cadon_viz.train.class_aware:make_gt",
+    "don-soft-gt": "cadon_viz.train.class_aware:make_soft_gt",
+})
+"""Every training variant: name -> factory, the built-in ones as ``"module:function"``
+imported on first use (so this module names the class-aware ones without importing
+``class_aware.py``, which builds on it). ``cadon-viz train --variant`` offers these names."""
 
 
 def register_variant(name: str) -> Callable[[VariantFactory], VariantFactory]:
-    """Decorator registering a variant factory under ``name``."""
+    """Decorator registering a variant factory under ``name``.
 
-    def wrap(factory: VariantFactory) -> VariantFactory:
-        if name in _VARIANTS:
-            raise ValueError(f"training variant {name!r} is registered twice")
-        _VARIANTS[name] = factory
-        return factory
-
-    return wrap
+    Raises:
+        ValueError: when ``name`` is registered already.
+    """
+    return VARIANTS.register(name)
 
 
 def variant_names() -> list[str]:
-    return sorted(_VARIANTS)
+    return sorted(VARIANTS)
 
 
 def make_variant(name: str, context: VariantContext) -> Variant:
     """Builds the registered variant ``name``."""
-    if name not in _VARIANTS:
+    if name not in VARIANTS:
         raise ValueError(f"unknown training variant {name!r}; known: {', '.join(variant_names())}")
-    factory = _VARIANTS[name]
-    if isinstance(factory, str):
-        module, _, attr = factory.partition(":")
-        factory = _VARIANTS[name] = getattr(importlib.import_module(module), attr)
-    return factory(context)
+    return VARIANTS.get(name)(context)
 
 
 # --------------------------------------------------------------------------- don
@@ -277,6 +274,6 @@ class DonSampler:
         )
 
 
-@register_variant("don")
-def _make_don(context: VariantContext) -> Variant:
+def make_don(context: VariantContext) -> Variant:
+    """The ``don`` variant: a :class:`DonSampler`."""
     return DonSampler(context)
