@@ -31,11 +31,15 @@ def spectral_layout(W: np.ndarray, dim: int = 2) -> np.ndarray:
     n = W.shape[0]
     if n < 2:
         return np.zeros((n, dim))
+    from scipy.sparse.csgraph import laplacian
+
     W = (W + W.T) / 2
     np.fill_diagonal(W, 0.0)
     deg = W.sum(axis=1)
     inv = 1.0 / np.sqrt(np.maximum(deg, 1e-12))
-    L = np.eye(n) - inv[:, None] * W * inv[None, :]
+    L = laplacian(W, normed=True)  # I - D^-1/2 W D^-1/2
+    isolated = np.flatnonzero(deg <= 1e-12)
+    L[isolated, isolated] = 1.0  # scipy puts 0 there; 1 keeps unconnected nodes off the bottom
     _, vecs = np.linalg.eigh(L)
     pos = vecs[:, 1 : 1 + dim] * inv[:, None]
     if pos.shape[1] < dim:
