@@ -7,6 +7,10 @@ Mouse workflow (see docs/labelling.md): pick an image (or Next to do), pick the 
 one still to do is chosen for you), click to place; click again to move; ``Select`` then
 click a marker to work on an existing label; Toggle occluded, Delete, Accept (a simulation
 label), Undo, Redo. Other browsers' edits appear within half a second (a journal watcher).
+
+The Edit and History buttons (:mod:`~cadon_viz.label.edit_buttons`) and the keyboard
+review (:mod:`~cadon_viz.label.review`) reach the panel only through the callables of
+:class:`~cadon_viz.label.panel_hooks.PanelHooks`.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ import numpy as np
 from cadon_viz.data.errors import DatasetError
 from cadon_viz.label import draw
 from cadon_viz.label.context import LabelContext, Saved
+from cadon_viz.label.edit_buttons import EditButtons
 from cadon_viz.label.frame import (
     ImageKey,
     image_labels,
@@ -30,8 +35,9 @@ from cadon_viz.label.frame import (
     object_title,
     snap,
 )
+from cadon_viz.label.panel_hooks import PanelHooks
 from cadon_viz.label.progress import progress_text, step_image
-from cadon_viz.label.review import PanelHooks, Review
+from cadon_viz.label.review import Review
 from cadon_viz.label.simulation import SIMULATION
 from cadon_viz.label.store import Label, LabelKey
 from cadon_viz.viz.cache import frame_label
@@ -81,6 +87,7 @@ class LabelPanel(Panel):
         self._drawn: dict | None = None
         self._mask = self._rgb = None
         self._node = None
+        hooks = self._hooks()
         with self.folder:
             self.progress_md = client.gui.add_markdown("")
             self.image_dd = client.gui.add_dropdown("Image", list(self._by_title))
@@ -89,11 +96,9 @@ class LabelPanel(Panel):
             self.name_dd = client.gui.add_dropdown("Keypoint", [NONE])
             self.mode_bg = client.gui.add_button_group("Click", (PLACE, PICK, SELECT))
             self.mode_md = client.gui.add_markdown("")
-            self.edit_bg = client.gui.add_button_group(
-                "Edit", ("Toggle occluded", "Delete", "Accept", "Accept object"))
-            self.history_bg = client.gui.add_button_group("History", ("Undo", "Redo"))
+            self.edits = EditButtons(client.gui, labels, hooks, self.client_key, self.lock)
             self.import_btn = client.gui.add_button("Import simulation labels")
-            self.review = Review(client.gui, labels, self._review_hooks(), self.client_key,
+            self.review = Review(client.gui, labels, hooks, self.client_key,
                                  self.images, self.lock)
             self.names_cb = client.gui.add_checkbox("Show names", True)
             self.annotator_txt = client.gui.add_text("Annotator", labels.annotator)
@@ -104,15 +109,12 @@ class LabelPanel(Panel):
         self.object_dd.on_update(lambda _: self._object_chosen())
         self.name_dd.on_update(lambda _: self._name_chosen())
         self.mode_bg.on_click(lambda e: self.set_mode(str(e.target.value)))
-        self.edit_bg.on_click(lambda e: self._edit(str(e.target.value)))
-        self.history_bg.on_click(lambda e: self.undo() if e.target.value == "Undo"
-                                 else self.redo())
         self.import_btn.on_click(lambda _: self.import_simulation())
         self.names_cb.on_update(lambda _: self._redraw(force=True))
         self.open_image(self.images[0])
 
-    def _review_hooks(self) -> PanelHooks:
-        """What the keyboard review reads from and asks of this panel."""
+    def _hooks(self) -> PanelHooks:
+        """What the edit buttons and the keyboard review read from and ask of this panel."""
         def say(text: str) -> None:
             self.status_md.content = text
 
@@ -308,61 +310,6 @@ class LabelPanel(Panel):
         self.last_saved = self.labels.saved(text)
         self.status_md.content = f"**Saved #{self.last_saved.serial}**: {text}"
         self._redraw(force=True)
-
-    def _edit(self, action: str) -> None:
-        with self.lock:
-            key = self.target
-            label = self.labels.store.get(key) if key is not None else None
-            if action == "Accept object":
-                self.accept_object()
-            elif label is None:
-                self.status_md.content = "The selected keypoint has no label yet."
-            elif action == "Delete":
-                self._write(key, None, f"deleted `{key.name}` of #{key.object_id}")
-            elif action == "Toggle occluded":
-                vis = 1 if label.visibility == 2 else 2
-                self._write(key, Label(label.category, label.u, label.v, vis, self._annotator()),
-                            f"`{key.name}` of #{key.object_id} is now "
-                            f"{'occluded' if vis == 1 else 'visible'}")
-            elif action == "Accept":
-                self._write(key, Label(label.category, label.u, label.v, label.visibility,
-                                       self._annotator()), f"accepted `{key.name}`")
-
-    def accept_object(self) -> None:
-        """Makes every simulation label of the selected object the annotator's own."""
-        with self.lock:
-            mine = image_labels(self.labels.store.labels(), self.image)
-            todo = {k: v for k, v in mine.items()
-                    if k.object_id == self.object_id and v.annotator == SIMULATION}
-            for key, label in sorted(todo.items()):
-                if not self._write(key, Label(label.category, label.u, label.v,
-                                              label.visibility, self._annotator()),
-                                   f"accepted `{key.name}`"):
-                    return
-            if todo:
-                self._saved(f"accepted {len(todo)} simulation labels of #{self.object_id}")
-            else:
-                self.status_md.content = "No simulation labels on this object."
-
-    def undo(self) -> None:
-        self._history(self.labels.store.undo, "undid")
-
-    def redo(self) -> None:
-        self._history(self.labels.store.redo, "redid")
-
-    def _history(self, step, verb: str) -> None:
-        with self.lock:
-            try:
-                key = step(self.client_key)
-            except (OSError, DatasetError) as e:
-                self.status_md.content = f"**NOT saved**: {e}"
-                return
-            if key is None:
-                self.status_md.content = f"Nothing to {verb[:-1]}o."
-                return
-            self.open_image((key.scene, key.frame), key.object_id, key.name)
-            self._saved(f"{verb} the edit of `{key.name}` of #{key.object_id} "
-                        f"({frame_label((key.scene, key.frame))})")
 
     def import_simulation(self) -> None:
         """Adds the simulated keypoints of this frame where it has no label yet."""

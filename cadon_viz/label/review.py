@@ -25,12 +25,12 @@ from __future__ import annotations
 
 import html
 import threading
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Sequence
 
 from cadon_viz.data.errors import DatasetError
 from cadon_viz.label.context import LabelContext
 from cadon_viz.label.frame import ImageKey, image_labels
+from cadon_viz.label.panel_hooks import PanelHooks
 from cadon_viz.label.schema import Schema
 from cadon_viz.label.simulation import SIMULATION, sim_labels
 from cadon_viz.label.store import Edit, Label, LabelKey
@@ -120,42 +120,6 @@ def proposals(sims: dict[LabelKey, Label], have: dict[LabelKey, Label],
     hidden there has nothing to review, and the panel cannot select it) that have no
     label yet, in key order."""
     return {k: v for k, v in sorted(sims.items()) if k not in have and k.object_id in seen}
-
-
-@dataclass(frozen=True)
-class PanelHooks:
-    """What :class:`Review` reads from and asks of its labelling panel.
-
-    Attributes:
-        image: The frame shown.
-        target: The selected keypoint (None until an object and a name are chosen).
-        object_id: The selected object (None before one is chosen).
-        image_size: ``(width, height)`` of the frame shown, in pixels.
-        seen_objects: Ids of the objects the frame shows.
-        annotator: Who the panel's edits are recorded for.
-        write: Applies one edit (a None label deletes) and says "Saved"; False when it was
-            refused (the panel then says why).
-        saved: Says "Saved" for edits already applied, and redraws.
-        status: The text of the status line.
-        say: Replaces the status line.
-        go_to: Goes to the Prev / Next image (the panel's Go buttons).
-        open_image: Shows a frame.
-        select: Chooses the object and keypoint name (None: the next to do).
-    """
-
-    image: Callable[[], ImageKey]
-    target: Callable[[], LabelKey | None]
-    object_id: Callable[[], int | None]
-    image_size: Callable[[], tuple[int, int]]
-    seen_objects: Callable[[], set[int]]
-    annotator: Callable[[], str]
-    write: Callable[[LabelKey, Label | None, str], bool]
-    saved: Callable[[str], None]
-    status: Callable[[], str]
-    say: Callable[[str], None]
-    go_to: Callable[[str], None]
-    open_image: Callable[[ImageKey], None]
-    select: Callable[[int, str | None], None]
 
 
 class Review:

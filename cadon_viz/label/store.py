@@ -19,19 +19,18 @@ store opens and before every append; it is never glued onto nor silently lost.
 
 from __future__ import annotations
 
-import errno
 import fcntl
 import json
 import math
 import os
 import sys
 import threading
-import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from cadon_viz.data.errors import DatasetError
 from cadon_viz.data.keypoints import now_iso
+from cadon_viz.label.durable_files import cut_back, utc_stamp, write_all, write_new
 
 JOURNAL = "journal.jsonl"
 TORN = "journal.torn-"  # + UTC time: a torn last line, set aside
@@ -228,7 +227,7 @@ class LabelStore:
         Raises:
             OSError: if the side file cannot be written (the journal is then unchanged).
         """
-        side = _write_new(self.folder, TORN + _stamp(), tail)
+        side = write_new(self.folder, TORN + utc_stamp(), tail)
         os.ftruncate(fd, self._offset)
         os.fsync(fd)
         _warn(f"WARNING {self.path}: its last line was torn (a write cut off, e.g. by a "
@@ -282,10 +281,10 @@ class LabelStore:
                                                   f"({_why(e)}); nothing was written") from None
             start = os.fstat(fd).st_size
             try:
-                _write_all(fd, payload)
+                write_all(fd, payload)
                 os.fsync(fd)
             except OSError as e:
-                raise JournalError(self.path, _refused(what, e, _cut_back(fd, start))) from None
+                raise JournalError(self.path, _refused(what, e, cut_back(fd, start))) from None
             self._replay_fd(fd)
         finally:
             os.close(fd)  # releases the lock
@@ -353,34 +352,9 @@ def _encode(edits: list[Edit], path: Path) -> bytes:
     return "".join(lines).encode("utf-8")
 
 
-def _write_all(fd: int, payload: bytes) -> None:
-    """Writes every byte of ``payload``: ``os.write`` may write fewer (a nearly full disk).
-
-    Raises:
-        OSError: when the rest cannot be written (ENOSPC, EIO...).
-    """
-    view = memoryview(payload)
-    while view:
-        written = os.write(fd, view)
-        if written <= 0:
-            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
-        view = view[written:]
-
-
-def _cut_back(fd: int, size: int) -> bool:
-    """Truncates the journal back to ``size`` bytes (before a refused append); False if
-    even that failed (the torn rest is then set aside by the next open or append)."""
-    try:
-        os.ftruncate(fd, size)
-        os.fsync(fd)
-    except OSError:
-        return False
-    return True
-
-
-def _refused(what: str, error: OSError, cut_back: bool) -> str:
+def _refused(what: str, error: OSError, was_cut_back: bool) -> str:
     """Why an append was refused, and in what state it left the journal."""
-    state = ("nothing of it was written, the journal is as before" if cut_back else
+    state = ("nothing of it was written, the journal is as before" if was_cut_back else
              "the journal could not be cut back: its torn last line is set aside when it "
              "is next opened")
     return f"cannot save {what} ({_why(error)}); {state}. Free some space and save again"
@@ -388,36 +362,6 @@ def _refused(what: str, error: OSError, cut_back: bool) -> str:
 
 def _why(error: OSError) -> str:
     return error.strerror or str(error)
-
-
-def _stamp() -> str:
-    """The UTC time now, for side file names (``20261215T101500.123456Z``)."""
-    now = time.time()
-    return time.strftime("%Y%m%dT%H%M%S", time.gmtime(now)) + f".{int(now % 1 * 1e6):06d}Z"
-
-
-def _write_new(folder: Path, name: str, data: bytes) -> Path:
-    """Writes ``data`` durably to a new file ``folder/name`` (``name-1``... if taken).
-
-    Raises:
-        OSError: if it cannot be written; a partly written file is removed.
-    """
-    for n in range(1000):
-        path = folder / (name if n == 0 else f"{name}-{n}")
-        try:
-            fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-        except FileExistsError:
-            continue
-        try:
-            _write_all(fd, data)
-            os.fsync(fd)
-        except OSError:
-            os.close(fd)
-            path.unlink(missing_ok=True)
-            raise
-        os.close(fd)
-        return path
-    raise OSError(errno.EEXIST, f"{folder / name}: 1000 side files of that name exist")
 
 
 def _warn(message: str) -> None:
