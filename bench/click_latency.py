@@ -94,8 +94,9 @@ def main() -> None:
         world_to_canvas,
     )
 
-    from cadon_viz.viz.app import App, AppContext
-    from cadon_viz.viz.pure import uv_to_world
+    from cadon_viz.viz.app import App
+    from cadon_viz.viz.context import AppContext
+    from cadon_viz.viz.image_plane import uv_to_world
 
     with tempfile.TemporaryDirectory() as tmp:
         t = time.perf_counter()

@@ -26,9 +26,10 @@ from cadon_viz.testing import (
     wait_camera,
     wait_text,
 )
-from cadon_viz.viz.app import App, AppContext
+from cadon_viz.viz.app import App
+from cadon_viz.viz.context import AppContext
+from cadon_viz.viz.image_plane import uv_to_world
 from cadon_viz.viz.models import standin_models
-from cadon_viz.viz.pure import uv_to_world
 
 pytestmark = [
     pytest.mark.browser,

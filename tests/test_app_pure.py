@@ -7,11 +7,15 @@ import numpy as np
 import pytest
 import torch
 
-from cadon_viz.viz import layouts, pure
+from cadon_viz.viz import layouts
 from cadon_viz.viz.cache import DescriptorCache, FrameCache, FrameRecord
+from cadon_viz.viz.cameras import frustum_corners, frustum_params, matrix_to_wxyz
+from cadon_viz.viz.colours import colormap_lut, heat_colours, kernel_lut, label_colours
+from cadon_viz.viz.drawing import blend
+from cadon_viz.viz.html_pictures import jpeg_base64, picture_html, picture_style
+from cadon_viz.viz.image_plane import ImagePlane, ray_to_pixel, ray_to_uv, uv_to_world, wall_pose
 from cadon_viz.viz.matching import match_one
 from cadon_viz.viz.models import ColourModel, NamedModel, PositionModel
-from cadon_viz.viz.pure import ImagePlane, ray_to_pixel, ray_to_uv, uv_to_world
 
 
 def _random_pose(rng) -> np.ndarray:
@@ -41,7 +45,7 @@ def test_ray_to_pixel_inverts_uv_to_world_on_random_planes():
 
 
 def test_ray_to_pixel_pixel_edges_and_misses():
-    plane = ImagePlane(4, 2, 4.0, pure.wall_pose(0.0, 0.0))  # 1 m per pixel, centred
+    plane = ImagePlane(4, 2, 4.0, wall_pose(0.0, 0.0))  # 1 m per pixel, centred
     eye = np.array([0.0, -5.0, 0.0])
     # Image x runs along world +x; image down is world -z.
     assert ray_to_pixel(plane, eye, np.array([-1.9, 5.0, 0.9])) == (0, 0)
@@ -56,7 +60,7 @@ def test_matrix_to_wxyz_round_trips():
     rng = np.random.default_rng(1)
     for _ in range(20):
         T = _random_pose(rng)
-        w, x, y, z = pure.matrix_to_wxyz(T[:3, :3])
+        w, x, y, z = matrix_to_wxyz(T[:3, :3])
         R = np.array([
             [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
             [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
@@ -67,10 +71,10 @@ def test_matrix_to_wxyz_round_trips():
 
 def test_frustum_params_and_corners():
     K = np.array([[100.0, 0, 31.5], [0, 100.0, 23.5], [0, 0, 1]])
-    fov, aspect = pure.frustum_params(K, 64, 48)
+    fov, aspect = frustum_params(K, 64, 48)
     assert fov == pytest.approx(2 * np.arctan(24 / 100))
     assert aspect == pytest.approx(64 / 48)
-    corners = pure.frustum_corners(K, 64, 48, np.eye(4), depth=2.0)
+    corners = frustum_corners(K, 64, 48, np.eye(4), depth=2.0)
     assert np.allclose(corners[0], [-32 / 100 * 2, -24 / 100 * 2, 2.0])
     assert np.allclose(corners[4], 0.0)
 
@@ -78,8 +82,8 @@ def test_frustum_params_and_corners():
 def test_heat_colours_follow_exp_kernel():
     kernel = 0.2
     d = np.array([[0.0, 0.2, 10.0]], np.float32)
-    colours = pure.heat_colours(d, kernel)
-    cmap = pure.colormap_lut("inferno")
+    colours = heat_colours(d, kernel)
+    cmap = colormap_lut("inferno")
     for i, heat in enumerate(np.exp(-d[0] / kernel)):
         expected = cmap[int(round(heat * 255))]
         assert np.abs(colours[0, i].astype(int) - expected).max() <= 3
@@ -88,15 +92,15 @@ def test_heat_colours_follow_exp_kernel():
 
 def test_heatmap_blends_over_the_image():
     image = np.full((2, 2, 3), 100, np.uint8)
-    out = pure.blend(image, pure.heat_colours(np.zeros((2, 2), np.float32), 0.1), 0.5)
-    hot = pure.colormap_lut("inferno")[-1].astype(int)
+    out = blend(image, heat_colours(np.zeros((2, 2), np.float32), 0.1), 0.5)
+    hot = colormap_lut("inferno")[-1].astype(int)
     assert np.abs(out[0, 0].astype(int) - (100 + hot) / 2).max() <= 1
     with pytest.raises(ValueError):
-        pure.kernel_lut(0.0)
+        kernel_lut(0.0)
 
 
 def test_label_colours_are_distinct_and_stable():
-    colours, names = pure.label_colours(["b", "a", "b", "c"])
+    colours, names = label_colours(["b", "a", "b", "c"])
     assert names == ["a", "b", "c"]
     assert (colours[0] == colours[2]).all() and not (colours[0] == colours[1]).all()
 
@@ -168,7 +172,7 @@ def test_descriptor_cache_computes_once(tmp_path):
 
 def test_graph_node_labels(tmp_path):
     from cadon_viz.testing import make_dataset, make_graph
-    from cadon_viz.viz.app import AppContext
+    from cadon_viz.viz.context import AppContext
     from cadon_viz.viz.models import standin_models
     from cadon_viz.viz.panels.graph import node_labels
 
@@ -194,16 +198,16 @@ def test_picture_html_layers_target_heatmap_and_marker():
         back = cv2.imdecode(np.frombuffer(base64.b64decode(data), np.uint8), cv2.IMREAD_COLOR)
         return cv2.cvtColor(back, cv2.COLOR_BGR2RGB)
 
-    base = pure.jpeg_base64(image, quality=95)
-    style = pure.picture_style("cm-t0", base)
+    base = jpeg_base64(image, quality=95)
+    style = picture_style("cm-t0", base)
     data = re.fullmatch(r"<style>\.cm-t0\{background-image:url\(data:image/jpeg;base64,"
                         r"([^)]+)\);background-size:100% 100%\}</style>", style).group(1)
     assert np.abs(decode(data).astype(int) - image).mean() < 3  # RGB order kept
-    plain = pure.picture_html("t1 <don> & co", "cm-t0", (64, 48))
+    plain = picture_html("t1 <don> & co", "cm-t0", (64, 48))
     assert "t1 &lt;don&gt; &amp; co" in plain and "<don>" not in plain
     assert 'class="cm-t0"' in plain and "aspect-ratio:64/48" in plain
     assert "<img" not in plain and "<svg" not in plain
-    html = pure.picture_html("c", "cm-t0", (64, 48), pure.jpeg_base64(heat), 0.6, (10, 20),
+    html = picture_html("c", "cm-t0", (64, 48), jpeg_base64(heat), 0.6, (10, 20),
                              (0, 190, 255))
     assert base not in html  # the target is not sent again with a click
     layers = re.findall(r'data-match="(\w+)"[^>]*src="data:image/jpeg;base64,([^"]+)"', html)
@@ -214,7 +218,7 @@ def test_picture_html_layers_target_heatmap_and_marker():
 
 
 def test_pixel_index_finds_the_scans_best_match():
-    from cadon_viz.model import infer
+    from cadon_viz.model.query import best_match
     from cadon_viz.viz.cache import pixel_index
     from cadon_viz.viz.matching import nearest_pixel
 
@@ -225,7 +229,7 @@ def test_pixel_index_finds_the_scans_best_match():
         for _ in range(20):
             query = torch.randn(dim, generator=gen)
             uv, dist = nearest_pixel(index, query, 32)
-            want_uv, want_dist = infer.best_match(query, desc)
+            want_uv, want_dist = best_match(query, desc)
             assert uv == want_uv  # continuous random descriptors: no ties
             assert dist == pytest.approx(want_dist, rel=1e-5)
         # a pixel's own descriptor finds that pixel

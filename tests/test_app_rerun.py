@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections import defaultdict
 
 from cadon_viz.testing import make_dataset, make_graph
-from cadon_viz.viz.app import AppContext
+from cadon_viz.viz.context import AppContext
 from cadon_viz.viz.matching import match_one
 from cadon_viz.viz.models import standin_models
 from cadon_viz.viz.rerun_export import RerunLog

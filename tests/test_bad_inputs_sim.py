@@ -20,7 +20,7 @@ from cadon_viz.data.files import atomic_write_yaml
 from cadon_viz.errors import OptionError
 from cadon_viz.sim import settings
 from cadon_viz.testing import write_sphere_scene
-from cadon_viz.viz.listen import check_listen
+from cadon_viz.viz.address_check import check_listen
 
 
 @pytest.fixture

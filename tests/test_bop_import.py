@@ -160,7 +160,7 @@ def test_bop_cli_import_check_benchmark(bop, tmp_path, capsys):
 
 
 def test_bop_app_serves_imported_scenes(imported):
-    from cadon_viz.viz.app import AppContext
+    from cadon_viz.viz.context import AppContext
     from cadon_viz.viz.models import standin_models
 
     ctx = AppContext.create(Dataset.open(imported.root), standin_models())

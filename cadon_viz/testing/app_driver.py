@@ -88,7 +88,8 @@ def canvas_click(page, session, u: int, v: int) -> None:
 @contextmanager
 def served(dataset: Dataset, graph=None) -> Iterator:
     """The browser app over ``dataset`` with the stand-in models, on a free loopback port."""
-    from cadon_viz.viz.app import App, AppContext
+    from cadon_viz.viz.app import App
+    from cadon_viz.viz.context import AppContext
     from cadon_viz.viz.models import standin_models
 
     app = App(AppContext.create(dataset, standin_models(), graph=graph), host="127.0.0.1",

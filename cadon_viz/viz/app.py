@@ -1,8 +1,9 @@
 """The browser app: one :class:`viser.ViserServer`, one session per connected client.
 
-Shared, read-mostly state lives in :class:`AppContext` (the dataset, the
-models, the frame and descriptor caches, meshes, the graph, the TSNE
-results), each cache behind its own lock. Everything a client selects lives
+Shared, read-mostly state lives in :class:`~cadon_viz.viz.context.AppContext` (the
+dataset, the models, the frame and descriptor caches, meshes, the graph, the TSNE
+results), each cache behind its own lock. The panels each client gets are the
+factories of :data:`PANELS`. Everything a client selects lives
 in its :class:`ClientSession`, kept in a dict keyed by client id under
 :attr:`App._lock`; a client's scene nodes and GUI are client-scoped, so two
 browsers never see each other's selections.
@@ -18,83 +19,32 @@ import gc
 import threading
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
-from cadon_viz.data.scene import Dataset
-from cadon_viz.viz.cache import DescriptorCache, FrameCache, FrameKey
-from cadon_viz.viz.models import NamedModel
+from cadon_viz.viz.context import AppContext
+from cadon_viz.viz.panels.base import Panel
+from cadon_viz.viz.panels.graph import GraphPanel
+from cadon_viz.viz.panels.match import MatchPanel
+from cadon_viz.viz.panels.scenes import ScenesPanel
+from cadon_viz.viz.panels.tsne import TsnePanel
 
 if TYPE_CHECKING:
     import viser
 
-    from cadon_viz.recon.tsdf import Mesh
-    from cadon_viz.viz.rerun_export import RerunLog
+# factory(ctx, client, session) of one panel of one client
+PanelFactory = Callable[[AppContext, "viser.ClientHandle", "ClientSession"], Panel]
+PanelFactories = dict[str, PanelFactory]
 
-PANELS = ("Scenes", "Match", "TSNE", "Graph")
-# name -> factory(ctx, client, session) of a panel; App(panels=...) replaces the default four.
-PanelFactories = dict[str, Callable[..., Any]]
-
-
-@dataclass(eq=False)
-class AppContext:
-    """State shared by every client.
-
-    Attributes:
-        dataset: The dataset being browsed.
-        models: Loaded models, in display order.
-        frames: Decoded frames.
-        descriptors: Descriptor images per (frame, model).
-        graph: The similarity graph, if one was given.
-        rerun: Where what the app shows is also logged, if asked.
-    """
-
-    dataset: Dataset
-    models: list[NamedModel]
-    frames: FrameCache
-    descriptors: DescriptorCache
-    graph: Any = None
-    rerun: RerunLog | None = None
-    _meshes: dict[tuple[str, int | None], Mesh | None] = field(default_factory=dict)
-    _mesh_lock: threading.Lock = field(default_factory=threading.Lock)
-    tsne_results: dict[str, Any] = field(default_factory=dict)
-    tsne_lock: threading.Lock = field(default_factory=threading.Lock)
-
-    @staticmethod
-    def create(
-        dataset: Dataset, models: list[NamedModel], graph: Any = None,
-        rerun: RerunLog | None = None,
-    ) -> AppContext:
-        frames = FrameCache(dataset)
-        return AppContext(dataset, models, frames, DescriptorCache(frames, models), graph, rerun)
-
-    def frame_keys(self) -> list[FrameKey]:
-        """Every frame of the dataset as ``(scene, index)``."""
-        return [(s.name, i) for s in self.dataset for i in s.indices]
-
-    def mesh(self, scene: str, max_triangles: int | None = None) -> Mesh | None:
-        """The scene's TSDF mesh, read once (None if it has not been reconstructed).
-
-        Args:
-            scene: Scene name.
-            max_triangles: Return a copy simplified to at most this many triangles
-                (made once and kept), for display.
-        """
-        with self._mesh_lock:
-            if (scene, None) not in self._meshes:
-                from cadon_viz.recon.tsdf import read_ply
-
-                path = self.dataset.scene(scene).mesh_path
-                self._meshes[(scene, None)] = read_ply(path) if path is not None else None
-            full = self._meshes[(scene, None)]
-            if full is None or max_triangles is None:
-                return full
-            if (scene, max_triangles) not in self._meshes:
-                from cadon_viz.recon.tsdf import simplify
-
-                self._meshes[(scene, max_triangles)] = simplify(full, max_triangles)
-            return self._meshes[(scene, max_triangles)]
+# The panels of every client, in switcher order (the first is shown first); App(panels=...)
+# replaces them (e.g. labelling mode). A new panel: its module in panels/ and one line here.
+PANELS: PanelFactories = {
+    "Scenes": lambda ctx, client, session: ScenesPanel(ctx, client),
+    "Match": lambda ctx, client, session: MatchPanel(ctx, client),
+    "TSNE": lambda ctx, client, session: TsnePanel(ctx, client),
+    "Graph": lambda ctx, client, session: GraphPanel(ctx, client,
+                                                     on_open_scene=session.open_scene),
+}
 
 
 class ClientSession:
@@ -103,52 +53,36 @@ class ClientSession:
     Args:
         app: The app.
         client: The browser tab.
-        panels: Panel factories to build instead of the default four (e.g. labelling mode).
+        panels: Panel factories to build instead of :data:`PANELS` (e.g. labelling mode).
     """
 
     def __init__(self, app: App, client: viser.ClientHandle,
                  panels: PanelFactories | None = None):
-        from cadon_viz.viz.panels.graph import GraphPanel
-        from cadon_viz.viz.panels.match import MatchPanel
-        from cadon_viz.viz.panels.scenes import ScenesPanel
-        from cadon_viz.viz.panels.tsne import TsnePanel
-
         self.app = app
         self.client = client
         self.lock = threading.RLock()
         self.active = ""
-        ctx = app.ctx
-        if panels is not None:
-            if len(panels) > 1:
-                choose = client.gui.add_button_group("Panel", options=list(panels))
-                choose.on_click(lambda event: self.show(str(event.target.value)))
-            self.panels = {name: make(ctx, client, self) for name, make in panels.items()}
-            self.show(next(iter(panels)))
-            return
-        switch = client.gui.add_button_group("Panel", options=list(PANELS))
-        switch.on_click(lambda event: self.show(str(event.target.value)))
-        self.panels = {
-            "Scenes": ScenesPanel(ctx, client),
-            "Match": MatchPanel(ctx, client),
-            "TSNE": TsnePanel(ctx, client),
-            "Graph": GraphPanel(ctx, client, on_open_scene=self.open_scene),
-        }
-        self.show("Scenes")
+        factories = PANELS if panels is None else panels
+        if len(factories) > 1:
+            switch = client.gui.add_button_group("Panel", options=list(factories))
+            switch.on_click(lambda event: self.show(str(event.target.value)))
+        self.panels = {name: make(app.ctx, client, self) for name, make in factories.items()}
+        self.show(next(iter(factories)))
 
     @property
-    def scenes(self):
+    def scenes(self) -> ScenesPanel:
         return self.panels["Scenes"]
 
     @property
-    def match(self):
+    def match(self) -> MatchPanel:
         return self.panels["Match"]
 
     @property
-    def tsne(self):
+    def tsne(self) -> TsnePanel:
         return self.panels["TSNE"]
 
     @property
-    def graph(self):
+    def graph(self) -> GraphPanel:
         return self.panels["Graph"]
 
     def show(self, name: str) -> None:
@@ -174,7 +108,7 @@ class App:
         ctx: Shared state.
         host: Interface to bind (localhost unless asked otherwise).
         port: TCP port.
-        panels: Panel factories for every client instead of the default four panels.
+        panels: Panel factories for every client instead of :data:`PANELS`.
         allow_origins: Origins, besides the server's own, whose pages may connect
             (``--allow-origin``; see :mod:`cadon_viz.web_origin`).
     """

@@ -82,8 +82,9 @@ def build_app(
     from cadon_viz.data import Dataset, DatasetError
     from cadon_viz.errors import OptionError
     from cadon_viz.model.checkpoint import CheckpointError
-    from cadon_viz.viz.app import App, AppContext, find_graph
-    from cadon_viz.viz.listen import check_listen
+    from cadon_viz.viz.address_check import check_listen
+    from cadon_viz.viz.app import App, find_graph
+    from cadon_viz.viz.context import AppContext
     from cadon_viz.viz.models import load_models, standin_models
     from cadon_viz.web_origin import check_allow_origins
 

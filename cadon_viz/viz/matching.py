@@ -14,7 +14,8 @@ import torch
 
 from cadon_viz.model import infer
 from cadon_viz.viz.cache import FrameRecord, RegionIndex
-from cadon_viz.viz.pure import blend, draw_marker, heat_colours
+from cadon_viz.viz.colours import heat_colours
+from cadon_viz.viz.drawing import blend, draw_marker
 
 
 @dataclass(frozen=True, eq=False)

@@ -22,17 +22,29 @@ from __future__ import annotations
 import queue
 import threading
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
-from cadon_viz.viz.cache import FrameKey, frame_label
+from cadon_viz.viz.cache import FrameCache, FrameKey, frame_label
 
 if TYPE_CHECKING:
-    from cadon_viz.viz.app import AppContext
+    from cadon_viz.data.scene import Dataset
+    from cadon_viz.recon.tsdf import Mesh
     from cadon_viz.viz.matching import MatchResult
 
 _STOP = object()
+
+
+class SharedState(Protocol):
+    """What :meth:`RerunLog.log_dataset` reads of the app's shared state (an
+    :class:`~cadon_viz.viz.context.AppContext`)."""
+
+    dataset: Dataset
+    frames: FrameCache
+    graph: Any
+
+    def mesh(self, scene: str, max_triangles: int | None = None) -> Mesh | None: ...
 
 
 def _entity(text: str) -> str:
@@ -63,11 +75,11 @@ class RerunLog:
 
     # ---------------------------------------------------------------- static content
 
-    def log_dataset(self, ctx: AppContext) -> None:
+    def log_dataset(self, ctx: SharedState) -> None:
         """Meshes, cameras and images of every scene, and the similarity graph."""
         self._queue.put(("dataset", ctx))
 
-    def _log_dataset(self, ctx: AppContext) -> None:
+    def _log_dataset(self, ctx: SharedState) -> None:
         import rerun as rr
 
         rec = self.rec
@@ -101,8 +113,8 @@ class RerunLog:
     def _log_graph(self, graph) -> None:
         import rerun as rr
 
+        from cadon_viz.viz.colours import label_colours
         from cadon_viz.viz.layouts import edge_list, force_layout
-        from cadon_viz.viz.pure import label_colours
 
         names = [str(n) for n in graph.names]
         W = np.asarray(graph.W, np.float64)

@@ -9,15 +9,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from cadon_viz.viz.colours import colormap_lut, label_colours
 from cadon_viz.viz.layouts import edge_list, force_layout
-from cadon_viz.viz.panels import Panel
+from cadon_viz.viz.panels.base import Panel
 from cadon_viz.viz.panels.scenes import thumbnail
-from cadon_viz.viz.pure import colormap_lut, label_colours
 
 if TYPE_CHECKING:
     import viser
 
-    from cadon_viz.viz.app import AppContext
+    from cadon_viz.viz.context import AppContext
 
 SIZE = 2.0  # layout extent, metres
 N_THUMBS = 4

@@ -3,10 +3,10 @@ every target image for every model side by side (marker, distance heatmap and th
 grasp point in the target's reconstruction), as a distance heatmap, the plain
 picture or each model's descriptor colours (:mod:`.match_views`).
 
-The images hang on a wall in the plane ``y = 0`` (see :func:`pure.wall_pose`):
+The images hang on a wall in the plane ``y = 0`` (see :func:`~cadon_viz.viz.image_plane.wall_pose`):
 the source top left, one row per target and one column per model, the
 target's reconstruction at the end of its row. A click on the source image
-arrives as a ray; :func:`pure.ray_to_pixel` turns it into the exact pixel.
+arrives as a ray; :func:`~cadon_viz.viz.image_plane.ray_to_pixel` turns it into the exact pixel.
 The click path reads only in-memory caches.
 """
 
@@ -16,32 +16,36 @@ import threading
 import time
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cadon_viz.model import infer
 from cadon_viz.viz.cache import FrameKey, frame_label
+from cadon_viz.viz.html_pictures import jpeg_base64, picture_html, picture_style
+from cadon_viz.viz.image_plane import ImagePlane, ray_to_pixel, uv_to_world, wall_pose
 from cadon_viz.viz.layouts import grid_centres
 from cadon_viz.viz.matching import MatchResult, match_one
-from cadon_viz.viz.panels import Panel
-from cadon_viz.viz.panels.match_views import VIEW_LABELS, VIEWS, DescriptorRows
-from cadon_viz.viz.panels.match_wall import add_thumbnail, grasp_position, pose_kwargs
-from cadon_viz.viz.pure import (
-    ImagePlane,
-    jpeg_base64,
-    picture_html,
-    picture_style,
-    ray_to_pixel,
-    uv_to_world,
-    wall_pose,
+from cadon_viz.viz.panels.base import Panel
+from cadon_viz.viz.panels.match_views import (
+    VIEW_LABELS,
+    VIEWS,
+    DescriptorRows,
+    MatchPicture,
+    marker_colour,
+    marker_colour_name,
+)
+from cadon_viz.viz.panels.match_wall import (
+    ThumbnailPlacement,
+    add_thumbnail,
+    grasp_position,
+    pose_kwargs,
 )
 
 if TYPE_CHECKING:
     import viser
 
-    from cadon_viz.viz.app import AppContext
+    from cadon_viz.viz.context import AppContext
 
 CELL = 1.0  # image width on the wall, metres
 GAP = 0.12
@@ -49,28 +53,8 @@ JPEG_QUALITY = 80
 # The reconstruction beside a target row is a thumbnail; more triangles only slow
 # every frame of a software-rendered browser.
 MESH_TRIANGLES = 3_000
-MODEL_COLOURS = ((0, 230, 0), (0, 190, 255), (255, 0, 220), (255, 170, 0), (255, 255, 255))
-MODEL_COLOUR_NAMES = ("green", "blue", "magenta", "orange", "white")
 NONE = "(none)"
 _POOL = ThreadPoolExecutor(2, thread_name_prefix="cadon-viz-match")  # shared by all clients
-
-
-@dataclass(frozen=True)
-class _Picture:
-    """One match picture in the control panel and what every click reuses."""
-
-    handle: viser.GuiHtmlHandle
-    caption: str
-    css_class: str
-    size: tuple[int, int]
-
-
-def _colour(i: int) -> tuple[int, int, int]:
-    return MODEL_COLOURS[i % len(MODEL_COLOURS)]
-
-
-def _colour_name(i: int) -> str:
-    return MODEL_COLOUR_NAMES[i % len(MODEL_COLOUR_NAMES)]
 
 
 class MatchPanel(Panel):
@@ -106,12 +90,12 @@ class MatchPanel(Panel):
         self._wall = None
         self._busy = threading.RLock()
         self._cells: dict[tuple[int, str], tuple[viser.ImageHandle, ImagePlane]] = {}
-        self._pictures: dict[tuple[int, str], _Picture] = {}
+        self._pictures: dict[tuple[int, str], MatchPicture] = {}
         self._styles: list[viser.GuiHtmlHandle] = []
         self._rebuilds = 0
         self._markers: dict[tuple[int, str], viser.SceneNodeHandle] = {}
         self._grasp: dict[tuple[int, str], viser.SceneNodeHandle] = {}
-        self._grasp_frames: dict[int, tuple[np.ndarray, float, np.ndarray]] = {}
+        self._thumbnails: dict[int, ThumbnailPlacement] = {}  # by target index
         self.view = VIEWS[0]
         self._rows: DescriptorRows | None = None
         self._shown_view: tuple[str, bool] | None = None
@@ -182,7 +166,7 @@ class MatchPanel(Panel):
             self._rows.remove()
         self._rows, self._last_shown = None, []
         self._rebuilds += 1
-        self._cells, self._markers, self._grasp, self._grasp_frames = {}, {}, {}, {}
+        self._cells, self._markers, self._grasp, self._thumbnails = {}, {}, {}, {}
         self._pictures = {}
         models = ctx.models
         src = ctx.frames.get(self.source)
@@ -198,7 +182,8 @@ class MatchPanel(Panel):
         image.on_click(self._on_source_click)
         self._label("wall/source_label", f"source (click it):\n{src.label}", centres[0, 0], cell_h)
         self._source_marker = self._marker("wall/source_marker", (255, 255, 0), visible=False)
-        legend = "\n".join(f"{m.name}: {_colour_name(j)} marker" for j, m in enumerate(models))
+        legend = "\n".join(f"{m.name}: {marker_colour_name(j)} marker"
+                           for j, m in enumerate(models))
         self._label("wall/legend", f"best matches\n{legend}", centres[0, 1], cell_h)
         for i, key in enumerate(self.targets):
             rec = ctx.frames.get(key)
@@ -225,9 +210,9 @@ class MatchPanel(Panel):
                 with self._pictures_folder:
                     picture = self.client.gui.add_html(
                         picture_html(caption, css_class, (tw, th)))
-                self._pictures[(i, m.name)] = _Picture(picture, caption, css_class, (tw, th))
+                self._pictures[(i, m.name)] = MatchPicture(picture, caption, css_class, (tw, th))
                 self._markers[(i, m.name)] = self._marker(f"wall/t{i}/{m.name}_marker",
-                                                          _colour(j), visible=False)
+                                                          marker_colour(j), visible=False)
             self._add_reconstruction(i, key, centres[row, 2], cell_h)
         self.targets_md.content = "Targets: " + (
             ", ".join(f"`{frame_label(k)}`" for k in self.targets) or NONE)
@@ -261,7 +246,7 @@ class MatchPanel(Panel):
             with self._pictures_folder:
                 self._rows = DescriptorRows(self.ctx, self.client, f"cadon-desc-{id(self):x}-"
                                             f"{self._rebuilds}", [self.source, *self.targets],
-                                            [_colour(j) for j in range(len(self.ctx.models))])
+                                            [marker_colour(j) for j in range(len(self.ctx.models))])
             self.result_md.content = "Click a pixel of the source image."
         with self.client.atomic():
             if self._rows is not None:
@@ -275,14 +260,8 @@ class MatchPanel(Panel):
                 for i, res in self._last_shown:
                     pic = self._pictures.get((i, res.model))
                     if pic is not None:
-                        pic.handle.content = self._picture_content(pic, res)
+                        pic.handle.content = pic.html(res, self.view == "heatmap")
         self.client.flush()
-
-    def _picture_content(self, pic: _Picture, res: MatchResult) -> str:
-        """The match picture of one result in the heatmap or picture view."""
-        heat = jpeg_base64(res.heat, JPEG_QUALITY) if self.view == "heatmap" else None
-        return picture_html(pic.caption, pic.css_class, pic.size, heat, res.alpha, res.uv,
-                            res.marker_colour)
 
     def _label(self, name, text, centre, cell_h, anchor="bottom-left", offset=(0.0, 0.02)):
         x = centre[0] - CELL / 2 + offset[0]
@@ -300,11 +279,11 @@ class MatchPanel(Panel):
             self._label(f"wall/t{i}_nomesh", "no mesh:\ncadon-viz reconstruct", centre, cell_h,
                         anchor="top-left", offset=(0.05, -0.1))
             return
-        self._grasp_frames[i] = add_thumbnail(self.client, self.node(f"wall/t{i}/mesh"), mesh,
+        self._thumbnails[i] = add_thumbnail(self.client, self.node(f"wall/t{i}/mesh"), mesh,
                                               centre, min(CELL, cell_h))
         for j, m in enumerate(self.ctx.models):
             self._grasp[(i, m.name)] = self.client.scene.add_icosphere(
-                self.node(f"wall/t{i}/grasp_{m.name}"), radius=0.02, color=_colour(j),
+                self.node(f"wall/t{i}/grasp_{m.name}"), radius=0.02, color=marker_colour(j),
                 visible=False)
 
     # ----------------------------------------------------------------- clicks
@@ -350,10 +329,10 @@ class MatchPanel(Panel):
         def run(job):
             i, j, m, query, rec, desc, small, index = job
             res = match_one(m.name, query, rec, desc, pixel, m.kernel, heat_desc=small,
-                            marker_colour=_colour(j), index=index)
+                            marker_colour=marker_colour(j), index=index)
             if self.view == "descriptors":
                 return res, ""  # the descriptor rows are drawn in _show
-            return res, self._picture_content(self._pictures[(i, m.name)], res)
+            return res, self._pictures[(i, m.name)].html(res, self.view == "heatmap")
 
         # torch and OpenCV release the GIL: the pairs are matched side by side
         done = list(_POOL.map(run, jobs)) if len(jobs) > 1 else [run(job) for job in jobs]
@@ -403,7 +382,7 @@ class MatchPanel(Panel):
         grasp = self._grasp.get((i, model))
         if grasp is None:
             return
-        position = grasp_position(self._grasp_frames[i], point)
+        position = grasp_position(self._thumbnails[i], point)
         grasp.visible = position is not None  # no depth, or outside the reconstruction
         if position is not None:
             grasp.position = position

@@ -1,7 +1,8 @@
 """The Match panel's views of a click: heatmap, plain picture, descriptor colours.
 
-``heatmap`` and ``picture`` draw each (target, model) match picture of
-:mod:`cadon_viz.viz.panels.match` (with and without the distance heatmap). The
+``heatmap`` and ``picture`` draw each (target, model) :class:`MatchPicture` of
+:mod:`cadon_viz.viz.panels.match` (with and without the distance heatmap), the match
+marked in the model's :func:`marker_colour`. The
 ``descriptors`` view is :class:`DescriptorRows`: one row for the source and one per
 target, every model's descriptor colours side by side, the click (source) and each
 model's best match (targets) marked. Colour images reach the browser once per
@@ -12,24 +13,62 @@ from __future__ import annotations
 
 import html
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from cadon_viz.viz.cache import FrameKey, frame_label
 from cadon_viz.viz.descriptor_colours import BACKGROUND_GREY
-from cadon_viz.viz.pure import jpeg_base64, picture_html, picture_style
+from cadon_viz.viz.html_pictures import jpeg_base64, picture_html, picture_style
 
 if TYPE_CHECKING:
     import numpy as np
     import viser
 
-    from cadon_viz.viz.app import AppContext
+    from cadon_viz.viz.context import AppContext
     from cadon_viz.viz.matching import MatchResult
 
 VIEWS = ("heatmap", "descriptors", "picture")
 VIEW_LABELS = {"heatmap": "distance heatmap", "descriptors": "descriptor colours",
                "picture": "picture"}
 SOURCE_MARKER = (255, 255, 0)
-JPEG_QUALITY = 85
+JPEG_QUALITY = 85  # of the descriptor-colour pictures
+HEAT_JPEG_QUALITY = 80  # of a click's heatmap, as the target pictures under it
+MODEL_COLOURS = ((0, 230, 0), (0, 190, 255), (255, 0, 220), (255, 170, 0), (255, 255, 255))
+MODEL_COLOUR_NAMES = ("green", "blue", "magenta", "orange", "white")
+
+
+def marker_colour(i: int) -> tuple[int, int, int]:
+    """The marker colour of the ``i``-th model (the palette repeats after five)."""
+    return MODEL_COLOURS[i % len(MODEL_COLOURS)]
+
+
+def marker_colour_name(i: int) -> str:
+    """The name of :func:`marker_colour` ``(i)``, for the wall's legend."""
+    return MODEL_COLOUR_NAMES[i % len(MODEL_COLOUR_NAMES)]
+
+
+@dataclass(frozen=True)
+class MatchPicture:
+    """One (target, model) match picture in the control panel and what every click reuses.
+
+    Attributes:
+        handle: The picture's HTML element.
+        caption: Its caption.
+        css_class: The :func:`picture_style` class of the target picture.
+        size: ``(width, height)`` of the target in pixels.
+    """
+
+    handle: viser.GuiHtmlHandle
+    caption: str
+    css_class: str
+    size: tuple[int, int]
+
+    def html(self, res: MatchResult, heatmap: bool) -> str:
+        """The picture of one match in the heatmap view (``heatmap``) or the picture view:
+        the target, the distance heatmap over it, the match marked in the model's colour."""
+        heat = jpeg_base64(res.heat, HEAT_JPEG_QUALITY) if heatmap else None
+        return picture_html(self.caption, self.css_class, self.size, heat, res.alpha, res.uv,
+                            res.marker_colour)
 
 
 def masked_colours(colours: np.ndarray, mask: np.ndarray) -> np.ndarray:

@@ -10,13 +10,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from cadon_viz.geometry import depth_to_points
-from cadon_viz.viz.panels import Panel
-from cadon_viz.viz.pure import blend, frustum_params, matrix_to_wxyz
+from cadon_viz.viz.cameras import frustum_params, matrix_to_wxyz
+from cadon_viz.viz.drawing import blend
+from cadon_viz.viz.panels.base import Panel
 
 if TYPE_CHECKING:
     import viser
 
-    from cadon_viz.viz.app import AppContext
+    from cadon_viz.viz.context import AppContext
 
 THUMB_WIDTH = 160
 # What a software-rendered browser (no GPU) draws at interactive rates; full-size

@@ -10,14 +10,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from cadon_viz.viz.colours import label_colours
 from cadon_viz.viz.layouts import normalise_points
-from cadon_viz.viz.panels import Panel
-from cadon_viz.viz.pure import label_colours
+from cadon_viz.viz.panels.base import Panel
 
 if TYPE_CHECKING:
     import viser
 
-    from cadon_viz.viz.app import AppContext
+    from cadon_viz.viz.context import AppContext
 
 SIZE = 1.0  # each embedding's extent on the wall, metres
 GAP = 0.3
