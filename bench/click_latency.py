@@ -26,16 +26,24 @@ Usage:
 
 from __future__ import annotations
 
-import argparse
 import json
-import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import tyro
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+@dataclass(frozen=True)
+class ClickLatencyBenchConfig:
+    """Options of the click-latency benchmark."""
+
+    clicks: int = 120
+    """Timed clicks (a p95 of 120 rests on its 6 slowest)."""
+    threads: int = 1
+    """Torch threads (as serve)."""
 
 
 # Page hooks: the pointer-down time, the load (decoded, ready to paint) of the heatmap
@@ -76,24 +84,20 @@ def _models():
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--clicks", type=int, default=120,
-                        help="timed clicks (a p95 of 120 rests on its 6 slowest)")
-    parser.add_argument("--threads", type=int, default=1, help="torch threads (as serve)")
-    args = parser.parse_args()
+    args = tyro.cli(ClickLatencyBenchConfig, description=__doc__.splitlines()[0])
     import torch
 
     torch.set_num_threads(args.threads)
 
     from playwright.sync_api import sync_playwright
-    from test_app_support import (
+
+    from cadon_viz.testing import (
         free_port,
         hide_notifications,
         launch_chromium,
         make_dataset,
         world_to_canvas,
     )
-
     from cadon_viz.viz.app import App
     from cadon_viz.viz.context import AppContext
     from cadon_viz.viz.image_plane import uv_to_world

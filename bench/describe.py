@@ -6,20 +6,32 @@ plus the per-click best match time. The last stdout line is JSON.
 
 from __future__ import annotations
 
-import argparse
 import json
 import logging
 import statistics
-import sys
 import time
-from pathlib import Path
+from dataclasses import dataclass
 
 import torch
+import tyro
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from cadon_viz.model.infer import DescriptorModel
+from cadon_viz.model.network import DenseObjectNet, NetworkConfig
+from cadon_viz.model.query import best_match
 
-from cadon_viz.model.infer import DescriptorModel, best_match  # noqa: E402
-from cadon_viz.model.network import DenseObjectNet, NetworkConfig  # noqa: E402
+
+@dataclass(frozen=True)
+class DescribeBenchConfig:
+    """Options of the describe benchmark."""
+
+    device: str = "cuda" if torch.cuda.is_available() else "cpu"
+    """Torch device the network runs on."""
+    backbone: str = "resnet34"
+    """ResNet backbone of the Dense Object Net."""
+    batch: int | None = None
+    """Images per ``describe`` call (default: 8 on a GPU, 1 on the CPU)."""
+    repeats: int | None = None
+    """Timed calls (default: 20 on a GPU, 4 on the CPU)."""
 
 
 def _sync(device: torch.device) -> None:
@@ -28,12 +40,7 @@ def _sync(device: torch.device) -> None:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
-    parser.add_argument("--backbone", default="resnet34")
-    parser.add_argument("--batch", type=int, default=None)
-    parser.add_argument("--repeats", type=int, default=None)
-    args = parser.parse_args()
+    args = tyro.cli(DescribeBenchConfig, description=__doc__.splitlines()[0])
     logging.disable(logging.WARNING)  # the random-initialisation notice
     device = torch.device(args.device)
     gpu = device.type == "cuda"

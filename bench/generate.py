@@ -12,30 +12,38 @@ line of stdout is one JSON object.
 
 from __future__ import annotations
 
-import argparse
 import json
-import sys
 import tempfile
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Literal
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import tyro
+
+
+@dataclass(frozen=True)
+class GenerateBenchConfig:
+    """Options of the capture benchmark."""
+
+    width: int = 640
+    """Image width (pixels)."""
+    height: int = 480
+    """Image height (pixels)."""
+    frames: int = 20
+    """Frames of the sequence."""
+    rounds: int = 7
+    """Interleaved bare/pipeline rounds (the ratio is their median)."""
+    renderer: Literal["auto", "egl", "tiny"] = "auto"
+    """PyBullet renderer."""
+    workers: int = 1
+    """Ground-truth/writer processes, as generate --workers."""
+    out_dir: str | None = None
+    """Where the pipeline writes (default: a temporary folder)."""
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--width", type=int, default=640)
-    parser.add_argument("--height", type=int, default=480)
-    parser.add_argument("--frames", type=int, default=20)
-    parser.add_argument("--rounds", type=int, default=7,
-                        help="interleaved bare/pipeline rounds (the ratio is their median)")
-    parser.add_argument("--renderer", default="auto", choices=["auto", "egl", "tiny"])
-    parser.add_argument("--workers", type=int, default=1,
-                        help="ground-truth/writer processes, as generate --workers")
-    parser.add_argument("--out-dir", default=None,
-                        help="where the pipeline writes (default: a temporary folder)")
-    args = parser.parse_args()
+    args = tyro.cli(GenerateBenchConfig, description=__doc__.splitlines()[0])
 
     import numpy as np
 

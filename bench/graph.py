@@ -31,9 +31,11 @@ from __future__ import annotations
 import json
 import os
 import time
+from dataclasses import dataclass
 
 import numpy as np
 import torch
+import tyro
 
 from cadon_viz.graph.classes import agreement, discover_classes
 from cadon_viz.graph.similarity import GraphConfig, build_similarity_graph
@@ -43,6 +45,12 @@ RWS_N150_S = 131.0
 FRAMES = 100
 DIM = 2048
 CLASSES = 10
+
+
+@dataclass(frozen=True)
+class GraphBenchConfig:
+    """The graph benchmark has no options: its sizes are ``SIZES`` sequences of ``FRAMES``
+    frames with ``DIM``-d features, so that runs compare."""
 
 
 def planted_features(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -76,6 +84,7 @@ class StageTimer:
 
 
 def main() -> None:
+    tyro.cli(GraphBenchConfig, description=__doc__.splitlines()[0])
     print(f"torch threads: {torch.get_num_threads()}, cpus: {os.cpu_count()}", flush=True)
     t0 = time.perf_counter()
     features, sequence, classes = planted_features(max(SIZES))

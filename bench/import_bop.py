@@ -13,18 +13,35 @@ of stdout is one JSON object.
 
 from __future__ import annotations
 
-import argparse
 import json
 import shutil
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import cv2
+import numpy as np
+import tyro
 
-import cv2  # noqa: E402
-import numpy as np  # noqa: E402
+
+@dataclass(frozen=True)
+class ImportBopBenchConfig:
+    """Options of the import-bop benchmark."""
+
+    frames: int = 1000
+    """Frames of the BOP scene."""
+    width: int = 640
+    """Image width (pixels)."""
+    height: int = 480
+    """Image height (pixels)."""
+    objects: int = 3
+    """Box models in the scene."""
+    workers: int = 2
+    """import-bop --workers."""
+    work_dir: str | None = None
+    """Where the root and the import are written (default: a temporary folder)."""
 
 
 def write_root(root: Path, frames: int, width: int, height: int, objects: int) -> None:
@@ -86,14 +103,7 @@ def read_all(root: Path) -> int:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--frames", type=int, default=1000)
-    parser.add_argument("--width", type=int, default=640)
-    parser.add_argument("--height", type=int, default=480)
-    parser.add_argument("--objects", type=int, default=3)
-    parser.add_argument("--workers", type=int, default=2, help="import-bop --workers")
-    parser.add_argument("--work-dir", default=None, help="default: a temporary folder")
-    args = parser.parse_args()
+    args = tyro.cli(ImportBopBenchConfig, description=__doc__.splitlines()[0])
 
     from cadon_viz.bop.importer import ImportOptions, import_bop
 

@@ -11,25 +11,41 @@ temporary folder), so no argument is needed. The last stdout line is JSON.
 
 from __future__ import annotations
 
-import argparse
 import json
 import statistics
-import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import torch
+import tyro
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from cadon_viz.data import Dataset
+from cadon_viz.model.loss import total_loss
+from cadon_viz.model.network import DenseObjectNet, NetworkConfig
+from cadon_viz.testing.textured import write_textured_dataset
+from cadon_viz.train.config import TrainConfig
+from cadon_viz.train.loop import make_optimizer
+from cadon_viz.train.variants import VariantContext, make_variant, step_random
 
-from cadon_viz.data import Dataset  # noqa: E402
-from cadon_viz.model.loss import total_loss  # noqa: E402
-from cadon_viz.model.network import DenseObjectNet, NetworkConfig  # noqa: E402
-from cadon_viz.train.config import TrainConfig  # noqa: E402
-from cadon_viz.train.loop import make_optimizer  # noqa: E402
-from cadon_viz.train.variants import VariantContext, make_variant, step_random  # noqa: E402
-from tests.don_scenes import write_textured_dataset  # noqa: E402
+
+@dataclass(frozen=True)
+class TrainStepBenchConfig:
+    """Options of the training-step benchmark."""
+
+    device: str = "cuda" if torch.cuda.is_available() else "cpu"
+    """Torch device the step runs on."""
+    backbone: str = "resnet34"
+    """ResNet backbone of the Dense Object Net."""
+    height: int = 120
+    """Image height (pixels)."""
+    width: int = 160
+    """Image width (pixels)."""
+    batch_pairs: int = 1
+    """Image pairs per step (TrainConfig.batch_size)."""
+    repeats: int = 12
+    """Timed steps of each kind."""
 
 
 def _sync(device: torch.device) -> None:
@@ -38,14 +54,7 @@ def _sync(device: torch.device) -> None:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
-    parser.add_argument("--backbone", default="resnet34")
-    parser.add_argument("--height", type=int, default=120)
-    parser.add_argument("--width", type=int, default=160)
-    parser.add_argument("--batch-pairs", type=int, default=1)
-    parser.add_argument("--repeats", type=int, default=12)
-    args = parser.parse_args()
+    args = tyro.cli(TrainStepBenchConfig, description=__doc__.splitlines()[0])
     device = torch.device(args.device)
     torch.manual_seed(0)
     with tempfile.TemporaryDirectory() as tmp:

@@ -15,27 +15,43 @@ is needed. The last stdout line is JSON.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import multiprocessing as mp
 import os
 import statistics
-import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import torch
+import tyro
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from cadon_viz.data import Dataset
+from cadon_viz.model.network import DenseObjectNet, NetworkConfig
+from cadon_viz.testing.textured import write_textured_dataset
+from cadon_viz.train.config import TrainConfig
+from cadon_viz.train.loop import make_optimizer, train_step
+from cadon_viz.train.variants import VariantContext, make_variant, step_random
 
-from cadon_viz.data import Dataset  # noqa: E402
-from cadon_viz.model.network import DenseObjectNet, NetworkConfig  # noqa: E402
-from cadon_viz.train.config import TrainConfig  # noqa: E402
-from cadon_viz.train.loop import make_optimizer, train_step  # noqa: E402
-from cadon_viz.train.variants import VariantContext, make_variant, step_random  # noqa: E402
-from tests.don_scenes import write_textured_dataset  # noqa: E402
+
+@dataclass(frozen=True)
+class ThroughputBenchConfig:
+    """Options of the training-throughput benchmark."""
+
+    backbone: str = "resnet18"
+    """ResNet backbone of the Dense Object Net."""
+    height: int = 120
+    """Image height (pixels)."""
+    width: int = 160
+    """Image width (pixels)."""
+    steps: int = 12
+    """Timed steps per measurement."""
+    processes: int = os.cpu_count() or 2
+    """Training processes of the one-thread-each layout."""
+    rounds: int = 2
+    """Alternations of the layouts."""
 
 
 def _steps_per_second(root: str, threads: int, steps: int, args: dict,
@@ -89,14 +105,7 @@ def _parallel(root: str, processes: int, steps: int, args: dict) -> float:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--backbone", default="resnet18")
-    parser.add_argument("--height", type=int, default=120)
-    parser.add_argument("--width", type=int, default=160)
-    parser.add_argument("--steps", type=int, default=12)
-    parser.add_argument("--processes", type=int, default=os.cpu_count() or 2)
-    parser.add_argument("--rounds", type=int, default=2, help="alternations of the layouts")
-    args = parser.parse_args()
+    args = tyro.cli(ThroughputBenchConfig, description=__doc__.splitlines()[0])
     shape = {"backbone": args.backbone, "height": args.height, "width": args.width}
     cores = os.cpu_count() or 1
     with tempfile.TemporaryDirectory() as tmp:
