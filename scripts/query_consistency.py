@@ -26,8 +26,8 @@ from cadon_viz.data.keypoints import load_keypoints
 from cadon_viz.eval.intervals import bootstrap_intervals, paired_differences, query_clusters
 from cadon_viz.eval.pairs import evaluation_pairs, pair_error
 from cadon_viz.model.checkpoint import model_name
-from cadon_viz.model.infer import DescriptorModel, best_match
-from cadon_viz.model.query import cycle_consistent_match, patch_match
+from cadon_viz.model.infer import DescriptorModel
+from cadon_viz.model.query import best_match, cycle_consistent_match, patch_match
 
 
 def rules(k: int, radius: int, step: int) -> dict:

@@ -84,7 +84,7 @@ def test_subset_keeps_rows_and_unscores_pairs_outside():
 
 
 def test_nearest_pixel_is_best_match_and_keeps_to_its_region():
-    from cadon_viz.model.infer import best_match, squared_distance_image
+    from cadon_viz.model.query import best_match, squared_distance_image
 
     rng = np.random.default_rng(0)
     target, query = torch.from_numpy(rng.normal(size=(4, 6, 7)).astype(np.float32)), \

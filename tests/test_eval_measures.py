@@ -25,7 +25,7 @@ from cadon_viz.eval.measures import (
     true_match_distance,
 )
 from cadon_viz.eval.report import build_report
-from cadon_viz.model.infer import squared_distance_image
+from cadon_viz.model.query import squared_distance_image
 
 H, W = 12, 16
 

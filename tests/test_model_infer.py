@@ -10,15 +10,10 @@ import pytest
 import torch
 
 from cadon_viz.geometry import intrinsics_from_fov, look_at
-from cadon_viz.model.infer import (
-    DescriptorModel,
-    best_match,
-    descriptor_at,
-    descriptors_to_rgb,
-    distance_heatmap,
-    pixel_to_world,
-)
+from cadon_viz.model.descriptor_rgb import descriptors_to_rgb
+from cadon_viz.model.infer import DescriptorModel
 from cadon_viz.model.network import DenseObjectNet, NetworkConfig
+from cadon_viz.model.query import best_match, descriptor_at, distance_heatmap, pixel_to_world
 from cadon_viz.testing.textured import OBJECT_CENTER, OBJECT_RADIUS, render
 
 

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import torch
 
-from cadon_viz.model.infer import best_match, squared_distance_image
 from cadon_viz.model.query import (
+    best_match,
     cycle_consistent_match,
     nearest_pixels,
     patch_distance_image,
     patch_match,
+    squared_distance_image,
 )
 
 

@@ -26,6 +26,7 @@ from cadon_viz.data.scene import Dataset, Frame
 from cadon_viz.eval.measures import pair_measures
 from cadon_viz.eval.metrics import summarise
 from cadon_viz.eval.pairs import EvalPair, evaluation_pairs
+from cadon_viz.model.query import best_match, pixel_to_world
 
 
 class Describer(Protocol):
@@ -78,8 +79,6 @@ class _DescriptorCache:
 
 
 def _surface_point(frame: Frame, uv: np.ndarray) -> np.ndarray:
-    from cadon_viz.model.infer import pixel_to_world
-
     p = pixel_to_world((float(uv[0]), float(uv[1])), np.asarray(frame.depth()), frame.K,
                        frame.T_world_camera)
     return np.full(3, np.nan) if p is None else p
@@ -115,8 +114,6 @@ def evaluate(
     progress: bool = True,
 ) -> dict[str, MethodResult]:
     """Errors of every method on the pairs of one target kind."""
-    from cadon_viz.model.infer import best_match
-
     pairs = evaluation_pairs(content, target_kind, max_pairs=max_pairs, seed=seed)
     frame_of = _frame_lookup(dataset, content)
     results = {}

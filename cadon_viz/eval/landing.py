@@ -20,7 +20,7 @@ import torch
 
 from cadon_viz.data.foreground import foreground_mask
 from cadon_viz.data.scene import Dataset, Frame, ObjectInfo, Scene, evenly_spaced
-from cadon_viz.model.infer import descriptor_at, squared_distance_image
+from cadon_viz.model.query import descriptor_at, squared_distance_image
 
 OUTCOMES = ("same_instance", "same_category", "other_category", "distractor", "background")
 """Where a match can land: on the clicked instance, on another instance of its category, on
@@ -254,7 +254,7 @@ class LandingResult:
 def nearest_pixel(squared: torch.Tensor, region: np.ndarray | None = None
                   ) -> tuple[int, int] | None:
     """``(u, v)`` of the smallest of ``(H, W)`` squared distances (the first on ties, as
-    :func:`cadon_viz.model.infer.best_match` picks it), searched within ``bool (H, W)``
+    :func:`cadon_viz.model.query.best_match` picks it), searched within ``bool (H, W)``
     ``region`` if given; None for an empty region."""
     dist = squared.numpy()
     if region is not None:

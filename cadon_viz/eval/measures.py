@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from cadon_viz.model.infer import squared_distance_image
+from cadon_viz.model.query import squared_distance_image
 
 
 def answer_pixels(target_uv: np.ndarray, height: int, width: int) -> torch.Tensor:

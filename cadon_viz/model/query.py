@@ -1,8 +1,10 @@
-"""Query-time consistency: best-match rules that look beyond one descriptor.
+"""Query-time maths: the pure tensor functions a click runs on cached descriptor images.
 
-The paper's query takes the target pixel nearest the query descriptor (``best_match`` in
-``model/infer.py``; it stays the reported figure). Two alternatives, as pure tensor
-functions on cached ``(D, H, W)`` descriptor images:
+Nothing here touches the network or the disk. The paper's query takes the target pixel
+nearest the query descriptor (:func:`best_match`; it stays the reported figure), and a click
+in the browser also paints :func:`distance_heatmap` and finds the matched pixel's world point
+(:func:`pixel_to_world`, the grasp point). Two alternatives to the plain best match, on
+``(D, H, W)`` descriptor images:
 
 * :func:`cycle_consistent_match`: of the ``k`` target pixels nearest the query, the one
   whose own best match back in the source image lands nearest the query pixel (a mutual
@@ -13,10 +15,99 @@ functions on cached ``(D, H, W)`` descriptor images:
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 
-from cadon_viz.model.infer import squared_distance_image
+from cadon_viz.geometry import backproject, transform_points, valid_depth
+
+
+def squared_distance_image(query: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """``(H, W)`` squared distance from a ``(D,)`` query to every pixel of ``(D, H, W)``.
+
+    Accumulates one channel at a time in place: no ``(D, H, W)`` temporary. On the CPU
+    the loop runs in numpy, about 2.5x faster than the same torch ops for one query.
+    """
+    if target.device.type == "cpu":
+        q = query.detach().to("cpu", torch.float32).numpy()
+        acc_np = np.zeros(target.shape[1:], dtype=np.float32)
+        tmp = np.empty_like(acc_np)
+        for d in range(target.shape[0]):
+            np.subtract(target[d].detach().float().numpy(), q[d], out=tmp)
+            np.multiply(tmp, tmp, out=tmp)
+            acc_np += tmp
+        return torch.from_numpy(acc_np)
+    query = query.to(target.device, torch.float32)
+    acc = torch.zeros(target.shape[1:], device=target.device, dtype=torch.float32)
+    for d in range(target.shape[0]):
+        diff = target[d].float() - query[d]
+        acc.addcmul_(diff, diff)
+    return acc
+
+
+def distance_image(query: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """``(H, W)`` Euclidean distance from a ``(D,)`` query to every pixel of ``(D, H, W)``."""
+    return squared_distance_image(query, target).sqrt_()
+
+
+def best_match(
+    query: torch.Tensor, target: torch.Tensor, mask: torch.Tensor | None = None
+) -> tuple[tuple[int, int], float]:
+    """The target pixel whose descriptor is nearest the query.
+
+    Args:
+        query: ``(D,)`` descriptor.
+        target: ``(D, H, W)`` descriptor image.
+        mask: Optional ``bool (H, W)``: search only there.
+
+    Returns:
+        ``((u, v), distance)``; distance is ``inf`` (pixel (-1, -1)) if the mask is empty.
+    """
+    dist = squared_distance_image(query, target)
+    if mask is not None:
+        dist.masked_fill_(~torch.as_tensor(mask, device=dist.device).bool(), float("inf"))
+    flat = int(np.argmin(dist.numpy())) if dist.device.type == "cpu" else int(torch.argmin(dist))
+    width = dist.shape[1]
+    best = float(dist.view(-1)[flat])
+    if not np.isfinite(best):
+        return (-1, -1), float("inf")
+    return (flat % width, flat // width), float(np.sqrt(best))
+
+
+def distance_heatmap(query: torch.Tensor, target: torch.Tensor, kernel: float = 0.25):
+    """``exp(-d / kernel)`` per pixel: 1 at identical descriptors, toward 0 far away."""
+    return torch.exp(-distance_image(query, target) / kernel)
+
+
+def descriptor_at(descriptors: torch.Tensor, uv: tuple[int, int]) -> torch.Tensor:
+    """The ``(D,)`` descriptor at pixel ``(u, v)`` of a ``(D, H, W)`` image."""
+    u, v = int(uv[0]), int(uv[1])
+    _, height, width = descriptors.shape
+    if not (0 <= u < width and 0 <= v < height):
+        raise ValueError(f"pixel {(u, v)} lies outside the {width}x{height} image")
+    return descriptors[:, v, u]
+
+
+def pixel_to_world(
+    uv: tuple[float, float], depth: np.ndarray, K: np.ndarray, T_world_camera: np.ndarray
+) -> np.ndarray | None:
+    """The world point seen at a pixel (the grasp point), or None without depth there.
+
+    Args:
+        uv: Pixel ``(u, v)``.
+        depth: ``(H, W)`` depth in metres.
+        K: 3x3 intrinsics.
+        T_world_camera: 4x4 camera-to-world pose.
+    """
+    height, width = depth.shape
+    col, row = int(round(uv[0])), int(round(uv[1]))
+    if not (0 <= col < width and 0 <= row < height):
+        return None
+    z = np.asarray([depth[row, col]], dtype=np.float64)
+    if not valid_depth(z).all():
+        return None
+    point = backproject(np.asarray([[uv[0], uv[1]]], np.float64), z, np.asarray(K, np.float64))
+    return transform_points(np.asarray(T_world_camera, np.float64), point)[0]
 
 
 def _uv(flat: torch.Tensor, width: int) -> torch.Tensor:

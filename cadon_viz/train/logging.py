@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from cadon_viz.model.infer import descriptors_to_rgb
+from cadon_viz.model.descriptor_rgb import descriptors_to_rgb
 from cadon_viz.model.loss import PairTerm
 
 

@@ -1,7 +1,7 @@
 """One click's work, without viser: cached descriptors in, match pictures out.
 
 The maths (best match, distances, 3D point) is the model stage's
-:mod:`cadon_viz.model.infer`; this module only colours and packages it.
+:mod:`cadon_viz.model.query`; this module only colours and packages it.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from functools import cached_property
 import numpy as np
 import torch
 
-from cadon_viz.model import infer
+from cadon_viz.model.query import best_match, distance_image, pixel_to_world
 from cadon_viz.viz.cache import FrameRecord, RegionIndex
 from cadon_viz.viz.colours import heat_colours
 from cadon_viz.viz.drawing import blend, draw_marker
@@ -95,16 +95,16 @@ def match_one(
     if isinstance(index, RegionIndex):
         index = None if index.tree is None else index
     if index is None:
-        uv, dist = infer.best_match(query, target_desc)
+        uv, dist = best_match(query, target_desc)
     elif isinstance(index, RegionIndex):
         uv, dist = nearest_in_region(index, query)
     else:
         uv, dist = nearest_pixel(index, query, target_desc.shape[2])
     coarse = target_desc if heat_desc is None else heat_desc
-    heat = heat_colours(infer.distance_image(query, coarse).numpy(), kernel)
+    heat = heat_colours(distance_image(query, coarse).numpy(), kernel)
     point = None
     if uv[0] >= 0:
-        point = infer.pixel_to_world(uv, target.depth, target.K, target.T_world_camera)
+        point = pixel_to_world(uv, target.depth, target.K, target.T_world_camera)
     return MatchResult(model, target.label, source_uv, (int(uv[0]), int(uv[1])), float(dist),
                        point, heat, target.rgb, float(alpha), tuple(marker_colour))
 

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from cadon_viz.model import infer
+from cadon_viz.model.query import descriptor_at
 from cadon_viz.viz.cache import FrameKey, frame_label
 from cadon_viz.viz.html_pictures import jpeg_base64, picture_html, picture_style
 from cadon_viz.viz.image_plane import ImagePlane, ray_to_pixel, uv_to_world, wall_pose
@@ -314,7 +314,7 @@ class MatchPanel(Panel):
             if src_desc is None:
                 self.result_md.content = "Descriptors are not ready yet."
                 return []
-            queries.append(infer.descriptor_at(src_desc, pixel))
+            queries.append(descriptor_at(src_desc, pixel))
         jobs = []  # target by target, models side by side
         for i, key in enumerate(self.targets):
             for j, (m, query) in enumerate(zip(ctx.models, queries, strict=True)):
