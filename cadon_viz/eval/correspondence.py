@@ -25,7 +25,7 @@ from cadon_viz.data.keypoints import KeypointFile
 from cadon_viz.data.scene import Dataset, Frame
 from cadon_viz.eval.measures import pair_measures
 from cadon_viz.eval.metrics import summarise
-from cadon_viz.eval.pairs import EvalPair, evaluation_pairs
+from cadon_viz.eval.pairs import EvalPair, evaluation_pairs, pair_error
 from cadon_viz.model.query import best_match, pixel_to_world
 
 
@@ -133,8 +133,7 @@ def evaluate(
                 masks[pair.target_image] = object_mask(target)
             measures.append(pair_measures(query_desc[:, v, u], cache(pair.target_image),
                                           pair.target_uv, masks[pair.target_image]))
-            d = np.linalg.norm(pair.target_uv - np.array([mu, mv], dtype=np.float64), axis=1)
-            errors.append(d.min() / np.hypot(target.width, target.height))
+            errors.append(pair_error(pair, np.array([mu, mv]), target.width, target.height))
             matched = _surface_point(target, np.array([mu, mv]))
             truths = np.stack([_surface_point(target, t) for t in pair.target_uv])
             errors_3d.append(np.nanmin(np.linalg.norm(truths - matched, axis=1))
