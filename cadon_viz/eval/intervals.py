@@ -9,7 +9,9 @@ differences between methods on the same pairs, and the spread over training seed
   interval holds only the noise of the pair sample, not the difference between two samples.
 * :func:`seed_spread`: mean, standard deviation, minimum and maximum over runs.
 
-Every function is pure and seeded.
+:func:`percentile_intervals` and :func:`paired_percentiles` are the two bootstraps under
+them, for any weighted statistics (DON's measures use them with a mean and a median, in
+:mod:`cadon_viz.eval.measure_stats`). Every function is pure and seeded.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ def _under(t: float) -> Statistic:
     return lambda e, w: (w * (e <= t)).sum(-1) / w.sum(-1)
 
 
-def _median(e: np.ndarray, w: np.ndarray) -> np.ndarray:
+def weighted_median(e: np.ndarray, w: np.ndarray) -> np.ndarray:
     """Weighted (lower) median of ``e`` under each row of weights ``w``."""
     order = np.argsort(e, kind="stable")
     cum = np.cumsum(w[..., order], axis=-1)
@@ -41,7 +43,7 @@ def _auc(e: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 STATISTICS: dict[str, Statistic] = {
     "under_0.05": _under(0.05),
-    "median": _median,
+    "median": weighted_median,
     f"auc_{AUC_MAX:.2f}": _auc,
 }
 """Name (as in :func:`cadon_viz.eval.metrics.summarise`) -> weighted statistic
@@ -61,8 +63,63 @@ def _weights(n: int, clusters: np.ndarray | None, n_boot: int, seed: int) -> np.
     return counts[:, ids].astype(np.float64)
 
 
-def _nan_row() -> dict[str, list[float]]:
-    return {name: [float("nan"), float("nan")] for name in STATISTICS}
+def percentile_intervals(values: np.ndarray, statistics: Mapping[str, Statistic], tail: float,
+                         n_boot: int, seed: int, clusters: np.ndarray | None
+                         ) -> dict[str, list[float]]:
+    """``{statistic: [low, high]}``: the ``tail`` and ``100 - tail`` percentiles of each
+    statistic over the bootstrap resamples of ``values``.
+
+    Args:
+        values: ``(P,)`` float64 values, at least one.
+        statistics: Name -> weighted statistic (as in :data:`STATISTICS`).
+        tail: Percent of the resamples left out on each side.
+        n_boot: Bootstrap resamples.
+        seed: Seed of the resampling.
+        clusters: Optional ``(P,)`` cluster of each value, resampled whole.
+    """
+    w = _weights(values.size, clusters, n_boot, seed)
+    return {name: [float(np.percentile(v, tail)), float(np.percentile(v, 100 - tail))]
+            for name, v in ((name, stat(values, w)) for name, stat in statistics.items())}
+
+
+def paired_percentiles(a: np.ndarray, b: np.ndarray, statistics: Mapping[str, Statistic],
+                       points: Mapping[str, float], tail: float, n_boot: int, seed: int,
+                       clusters: np.ndarray | None) -> dict[str, dict[str, float]]:
+    """``{statistic: {"difference", "low", "high"}}`` of ``B - A``: the point difference
+    given in ``points`` and the percentiles of the differences on the same resamples.
+
+    Args:
+        a: ``(P,)`` float64 values of method A, at least one.
+        b: ``(P,)`` float64 values of method B on the same pairs.
+        statistics: Name -> weighted statistic (as in :data:`STATISTICS`).
+        points: Name -> the reported difference of that statistic.
+        tail: Percent of the resamples left out on each side.
+        n_boot: Bootstrap resamples.
+        seed: Seed of the resampling.
+        clusters: Optional ``(P,)`` cluster of each pair, resampled whole.
+    """
+    w = _weights(a.size, clusters, n_boot, seed)
+    out = {}
+    for name, stat in statistics.items():
+        diffs = stat(b, w) - stat(a, w)
+        out[name] = {"difference": float(points[name]),
+                     "low": float(np.percentile(diffs, tail)),
+                     "high": float(np.percentile(diffs, 100 - tail))}
+    return out
+
+
+def same_pairs(values_a: np.ndarray, values_b: np.ndarray, what: str
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Both as float64 arrays.
+
+    Raises:
+        ValueError: naming ``what`` when they do not hold the same number of pairs.
+    """
+    a = np.asarray(values_a, dtype=np.float64)
+    b = np.asarray(values_b, dtype=np.float64)
+    if a.shape != b.shape:
+        raise ValueError(f"paired {what} need the same pairs, got {a.shape} and {b.shape}")
+    return a, b
 
 
 def bootstrap_intervals(errors: np.ndarray, n_boot: int = 2000, level: float = 0.95,
@@ -80,11 +137,8 @@ def bootstrap_intervals(errors: np.ndarray, n_boot: int = 2000, level: float = 0
     """
     e = np.asarray(errors, dtype=np.float64)
     if e.size == 0:
-        return _nan_row()
-    w = _weights(e.size, clusters, n_boot, seed)
-    tail = 100 * (1 - level) / 2
-    return {name: [float(np.percentile(v, tail)), float(np.percentile(v, 100 - tail))]
-            for name, v in ((name, stat(e, w)) for name, stat in STATISTICS.items())}
+        return {name: [float("nan"), float("nan")] for name in STATISTICS}
+    return percentile_intervals(e, STATISTICS, 100 * (1 - level) / 2, n_boot, seed, clusters)
 
 
 def paired_differences(errors_a: np.ndarray, errors_b: np.ndarray, n_boot: int = 2000,
@@ -96,23 +150,14 @@ def paired_differences(errors_a: np.ndarray, errors_b: np.ndarray, n_boot: int =
     Raises:
         ValueError: if the two methods were not scored on the same number of pairs.
     """
-    a = np.asarray(errors_a, dtype=np.float64)
-    b = np.asarray(errors_b, dtype=np.float64)
-    if a.shape != b.shape:
-        raise ValueError(f"paired errors need the same pairs, got {a.shape} and {b.shape}")
+    a, b = same_pairs(errors_a, errors_b, "errors")
     if a.size == 0:
         return {name: {"difference": float("nan"), "low": float("nan"), "high": float("nan")}
                 for name in STATISTICS}
-    w = _weights(a.size, clusters, n_boot, seed)
     point_a, point_b = summarise(a), summarise(b)  # the figures the metrics report
-    tail = 100 * (1 - level) / 2
-    out = {}
-    for name, stat in STATISTICS.items():
-        diffs = stat(b, w) - stat(a, w)
-        out[name] = {"difference": float(point_b[name] - point_a[name]),
-                     "low": float(np.percentile(diffs, tail)),
-                     "high": float(np.percentile(diffs, 100 - tail))}
-    return out
+    points = {name: point_b[name] - point_a[name] for name in STATISTICS}
+    return paired_percentiles(a, b, STATISTICS, points, 100 * (1 - level) / 2, n_boot, seed,
+                              clusters)
 
 
 def seed_spread(values: Sequence[float]) -> dict[str, float]:

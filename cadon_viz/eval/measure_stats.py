@@ -10,12 +10,18 @@ paired difference uses the pairs where both methods have it.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
-from cadon_viz.eval.intervals import _median, _weights
+from cadon_viz.eval.intervals import (
+    Statistic,
+    paired_percentiles,
+    percentile_intervals,
+    same_pairs,
+    weighted_median,
+)
 
 MEASURES: dict[str, str] = {
     "false_positives": "fraction of false positives (whole image)",
@@ -25,14 +31,12 @@ MEASURES: dict[str, str] = {
 }
 """Key in ``metrics.json`` -> what it measures (one value per pair)."""
 
-Stat = Callable[[np.ndarray, np.ndarray], np.ndarray]
-
 
 def _mean(e: np.ndarray, w: np.ndarray) -> np.ndarray:
     return (w * e).sum(-1) / w.sum(-1)
 
 
-STATS: dict[str, Stat] = {"mean": _mean, "median": _median}
+STATS: dict[str, Statistic] = {"mean": _mean, "median": weighted_median}
 
 
 def _finite(values: np.ndarray, clusters: np.ndarray | None, keep: np.ndarray | None = None
@@ -58,11 +62,8 @@ def measure_summary(values: np.ndarray, clusters: np.ndarray | None = None, seed
         nan = float("nan")
         return {"mean": nan, "median": nan, "pairs": 0,
                 "ci95": {name: [nan, nan] for name in STATS}}
-    w = _weights(v.size, c, n_boot, seed)
-    ci = {name: [float(np.percentile(s, 2.5)), float(np.percentile(s, 97.5))]
-          for name, s in ((name, stat(v, w)) for name, stat in STATS.items())}
     return {"mean": float(v.mean()), "median": float(np.median(v)), "pairs": int(v.size),
-            "ci95": ci}
+            "ci95": percentile_intervals(v, STATS, 2.5, n_boot, seed, c)}
 
 
 def paired_measure(values_a: np.ndarray, values_b: np.ndarray,
@@ -74,23 +75,14 @@ def paired_measure(values_a: np.ndarray, values_b: np.ndarray,
     Raises:
         ValueError: if the two methods were not scored on the same number of pairs.
     """
-    a = np.asarray(values_a, dtype=np.float64)
-    b = np.asarray(values_b, dtype=np.float64)
-    if a.shape != b.shape:
-        raise ValueError(f"paired measures need the same pairs, got {a.shape} and {b.shape}")
+    a, b = same_pairs(values_a, values_b, "measures")
     a, c, ok = _finite(a, clusters, np.isfinite(b))
     b = b[ok]
     if a.size == 0:
         nan = float("nan")
         return {name: {"difference": nan, "low": nan, "high": nan} for name in STATS}
-    w = _weights(a.size, c, n_boot, seed)
-    point = {"mean": float(b.mean() - a.mean()), "median": float(np.median(b) - np.median(a))}
-    out = {}
-    for name, stat in STATS.items():
-        diffs = stat(b, w) - stat(a, w)
-        out[name] = {"difference": point[name], "low": float(np.percentile(diffs, 2.5)),
-                     "high": float(np.percentile(diffs, 97.5))}
-    return out
+    point = {"mean": b.mean() - a.mean(), "median": np.median(b) - np.median(a)}
+    return paired_percentiles(a, b, STATS, point, 2.5, n_boot, seed, c)
 
 
 def measure_values(result) -> dict[str, np.ndarray]:
