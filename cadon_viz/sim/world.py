@@ -15,7 +15,6 @@ import os
 import pkgutil
 import sys
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -285,10 +284,3 @@ class World:
 
     def __exit__(self, *exc) -> None:
         self.close()
-
-
-def data_file(name: str) -> Path:
-    """Path of a file shipped in pybullet_data."""
-    import pybullet_data
-
-    return Path(pybullet_data.getDataPath()) / name
