@@ -27,8 +27,8 @@ LOGS=${LOGS:-runs/logs/clutter_cb}
 LANES=${LANES:-2}
 SEEDS=${SEEDS:-"0 1 2"}
 BASELINE_SEEDS=${BASELINE_SEEDS:-$SEEDS}
-CLUTTER=${CLUTTER:-"--clutter.synthetic 0.5 --clutter.objects 2 --clutter.into both \
---clutter.background-margin 2.0"}
+source scripts/clutter_recipe.sh
+CLUTTER=${CLUTTER:-$CLUTTER_RECIPE}
 start=$(date +%s)
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
 export V DATA OUT BENCH GRAPH RUNS LOGS CLUTTER

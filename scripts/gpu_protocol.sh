@@ -2,6 +2,8 @@
 # The paper-scale cans-books protocol on one GPU: ResNet-34, 640x480, 3,500 iterations at
 # lr 1e-4 (decay 0.9 every 250), D = 16 (DIM), DON and DON+Soft, one seed, then the keypoint
 # benchmark and the correspondence evaluation with intervals. Prints the time each stage took.
+# Both train with the clutter recipe (scripts/clutter_recipe.sh, docs/results/clutter.md);
+# CLUTTER=" " trains as the paper does.
 #
 #   scripts/gpu_protocol.sh                       # on a GPU machine (aimed at < 10 min)
 #   ITERATIONS=3 WIDTH=160 HEIGHT=120 BACKBONE=resnet18 scripts/gpu_protocol.sh   # CPU smoke
@@ -22,6 +24,8 @@ DATA=${DATA:-/tmp/cb_${WIDTH}x${HEIGHT}}
 RUNS=${RUNS:-runs/gpu/cb_${WIDTH}x${HEIGHT}}
 RESULTS=${RESULTS:-results/gpu/cb_${WIDTH}x${HEIGHT}}
 DEVICE=${DEVICE:-}
+source scripts/clutter_recipe.sh
+CLUTTER=${CLUTTER:-$CLUTTER_RECIPE}
 mkdir -p "$RESULTS"
 times="$RESULTS/times.txt"
 : > "$times"
@@ -45,6 +49,8 @@ common=(--iterations "$ITERATIONS" --lr 1e-4 --batch-size "$BATCH" --seed "$SEED
   --network.backbone "$BACKBONE" --network.no-imagenet --network.descriptor-dim "$DIM"
   --no-progress
   --checkpoint-every 500 "${device_arg[@]}")
+read -ra clutter_args <<< "$CLUTTER"
+common+=("${clutter_args[@]}")
 stage train-don "$V/cadon-viz" train "$DATA" --variant don --out "$RUNS/don" "${common[@]}"
 stage train-don-soft "$V/cadon-viz" train "$DATA" --variant don-soft --out "$RUNS/don-soft" \
   "${common[@]}"

@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # How checkpoints/ was made: the demo dataset, DON and DON+Soft trained on a CPU with the
 # recipe of docs/results/report.md (ResNet-18 from random weights, 1,000 steps at lr 1e-3,
-# batch 1, D = 16), their benchmark on the demo's clutter scenes with intervals and the paired
-# difference, where clicks land, and the fp16 checkpoints with model cards. About 35 minutes
+# batch 1, D = 16) and the clutter recipe of docs/results/clutter.md (half of the pairs with
+# objects of other training sequences pasted over both images, background margin 2.0; it moves
+# clicks off the background on both object sets there; CLUTTER=" " trains without), their
+# benchmark on the demo's clutter scenes with intervals and the paired difference, where clicks
+# land, and the fp16 checkpoints with model cards. About 35 minutes
 # on 2 cores (the two trainings side by side).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -10,6 +13,9 @@ V=${VENV:-.venv}/bin
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
 recipe="--lr 1e-3 --network.backbone resnet18 --network.no-imagenet --no-progress \
   --checkpoint-every 250 --iterations 1000 --network.descriptor-dim 16 --seed 0"
+source scripts/clutter_recipe.sh
+CLUTTER=${CLUTTER:-$CLUTTER_RECIPE}
+recipe="$recipe $CLUTTER"
 
 $V/cadon-viz demo --no-serve                 # data/demo (generate, reconstruct, check)
 $V/cadon-viz train data/demo --variant don --out runs/demo/don-d16 $recipe &
@@ -23,7 +29,8 @@ $V/cadon-viz eval landing data/demo --models runs/demo/don-d16 runs/demo/don-sof
   --reference don-d16 --out results/demo/landing
 how="trained on a CPU on the demo generator (cadon-viz generate --preset demo --seed 0, \
 160x120): resnet18 from random weights (no ImageNet here), D=16, 1,000 steps, lr 1e-3, batch 1, \
-seed 0, the recipe of docs/results/report.md. Made by scripts/ship_demo.sh."
+seed 0, the recipe of docs/results/report.md, with clutter options: ${CLUTTER:-none}. Made by \
+scripts/ship_demo.sh."
 $V/cadon-viz ship runs/demo/don-d16 --out checkpoints/don_demo \
   --metrics results/demo/correspondence/metrics.json --notes "Dense Object Nets (don) $how"
 $V/cadon-viz ship runs/demo/don-soft-d16 --out checkpoints/don_soft_demo \
