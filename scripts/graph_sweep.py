@@ -19,8 +19,8 @@ from cadon_viz.data import Dataset
 from cadon_viz.graph.config import GraphConfig
 from cadon_viz.graph.diagnostics import graph_diagnostics
 from cadon_viz.graph.features import FeaturiserConfig, featurise_sequences, make_featuriser
+from cadon_viz.graph.pipeline import with_diagnostics
 from cadon_viz.graph.similarity import build_similarity_graph
-from cadon_viz.train.graph_setup import with_diagnostics
 
 DRAWS = (("confidence", 1.0), ("confidence", 2.0), ("confidence", 4.0), ("confidence", 6.0),
          ("confidence", 8.0), ("complement", 1.0))

@@ -31,7 +31,8 @@ def main() -> None:
 
     from cadon_viz.data import Dataset
     from cadon_viz.train.class_aware import ground_truth_classes, hard_classes
-    from cadon_viz.train.graph_setup import ClassAwareConfig, training_graph
+    from cadon_viz.train.config import ClassAwareConfig
+    from cadon_viz.train.graph_setup import training_graph
 
     scenes = Dataset.open(args.dataset).training_sequences()
     truth = ground_truth_classes(scenes).classes

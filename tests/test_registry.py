@@ -68,11 +68,12 @@ def test_variant_choices_come_from_the_registry():
 
 def test_featurisers_and_commands_are_registries():
     from cadon_viz.cli import COMMANDS
+    from cadon_viz.graph.commands import graph
     from cadon_viz.graph.features import FEATURISERS
 
     assert isinstance(FEATURISERS, LazyRegistry) and "shape-colour" in FEATURISERS
     assert isinstance(COMMANDS, LazyRegistry) and isinstance(COMMANDS.peek("eval"), LazyRegistry)
-    assert COMMANDS.peek("graph") == "cadon_viz.graph.commands:graph"
+    assert COMMANDS.get("graph") is graph
 
 
 def test_docs_example_registers_a_variant_that_trains(tiny_sim, tmp_path):

@@ -24,8 +24,7 @@ from cadon_viz.train.class_aware import (
     object_pixel_pairs,
     soft_scale,
 )
-from cadon_viz.train.config import TrainConfig
-from cadon_viz.train.graph_setup import ClassAwareConfig
+from cadon_viz.train.config import ClassAwareConfig, TrainConfig
 from cadon_viz.train.loop import run_training
 from cadon_viz.train.variants import VariantContext, make_variant, step_random
 

@@ -17,8 +17,7 @@ from cadon_viz.model.loss import term_loss
 from cadon_viz.model.network import NetworkConfig
 from cadon_viz.model.paste import owner_at, paste_objects, placement
 from cadon_viz.testing import write_two_category_spheres
-from cadon_viz.train.config import ClutterConfig, TrainConfig
-from cadon_viz.train.graph_setup import ClassAwareConfig
+from cadon_viz.train.config import ClassAwareConfig, ClutterConfig, TrainConfig
 from cadon_viz.train.loop import run_training
 from cadon_viz.train.variants import VariantContext, make_variant, step_random
 

@@ -1,5 +1,6 @@
 """The parameters of a similarity-graph build and of the walks on it (import-light: the
-training configuration nests :class:`GraphConfig`)."""
+training configuration nests :class:`GraphConfig`, and ``cadon-viz graph`` reads it from
+the command line)."""
 
 from __future__ import annotations
 
@@ -8,9 +9,27 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
+from cadon_viz.errors import OptionError
+
 WPlusKind = Literal["count", "cooccurrence", "intersection"]
 NegativeKind = Literal["confidence", "complement"]
 ScaleKind = Literal["rms", "none"]
+DiscoverKind = Literal["louvain", "greedy", "hdbscan", "none"]
+"""Class discovery without K run on a finished graph (``none`` to skip; see ``classes.py``)."""
+
+
+class GraphOptionError(OptionError):
+    """A :class:`GraphConfig` field out of its range: ``bad graph option: <reason>``.
+
+    A :class:`cadon_viz.errors.UserError` and a ``ValueError``, so the command line prints
+    it as one ``ERROR`` line.
+    """
+
+    def __init__(self, reason: str):
+        super().__init__("bad graph option", reason)
+
+    def __reduce__(self):
+        return (type(self), (self.reason,))
 
 
 @dataclass(frozen=True)
@@ -57,23 +76,25 @@ class GraphConfig:
     global_full_iters: int = 1
 
     def __post_init__(self) -> None:
+        """Raises :class:`GraphOptionError` (a ValueError) naming the field out of range."""
         for name in ("n_local", "n_global", "walk_length", "local_iters",
                      "global_sample_factor", "global_sample_iters"):
             if int(getattr(self, name)) < 1:
-                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+                raise GraphOptionError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.global_full_iters < 0:
-            raise ValueError(f"global_full_iters must be >= 0, got {self.global_full_iters}")
+            raise GraphOptionError(f"global_full_iters must be >= 0, got {self.global_full_iters}")
         if not math.isfinite(self.lam) or self.lam < 0:
-            raise ValueError(f"lam must be finite and >= 0, got {self.lam}")
+            raise GraphOptionError(f"lam must be finite and >= 0, got {self.lam}")
         if not math.isfinite(self.negative_power) or self.negative_power <= 0:
-            raise ValueError(f"negative_power must be finite and > 0, got {self.negative_power}")
+            raise GraphOptionError(
+                f"negative_power must be finite and > 0, got {self.negative_power}")
         if not 0.0 <= self.walk_p <= 1.0:
-            raise ValueError(f"walk_p must lie in [0, 1], got {self.walk_p}")
+            raise GraphOptionError(f"walk_p must lie in [0, 1], got {self.walk_p}")
         for name, allowed in (("w_plus", ("count", "cooccurrence", "intersection")),
                               ("scale", ("rms", "none")),
                               ("negatives", ("confidence", "complement"))):
             if getattr(self, name) not in allowed:
-                raise ValueError(f"{name} must be one of {', '.join(allowed)}, "
+                raise GraphOptionError(f"{name} must be one of {', '.join(allowed)}, "
                                  f"got {getattr(self, name)!r}")
 
 

@@ -13,11 +13,11 @@ from pathlib import Path
 from typing import Any, Literal
 
 from cadon_viz.errors import OptionError, at_least
+from cadon_viz.graph.config import GraphConfig
 from cadon_viz.model.augment import AugmentConfig
 from cadon_viz.model.correspondences import SamplingConfig
 from cadon_viz.model.loss import LossConfig
 from cadon_viz.model.network import NetworkConfig
-from cadon_viz.train.graph_setup import ClassAwareConfig
 
 
 @dataclass(frozen=True)
@@ -54,6 +54,64 @@ class ClutterConfig:
         if self.background_margin is not None and not self.background_margin > 0:
             raise OptionError("--clutter.background-margin",
                               f"must be positive, got {self.background_margin}")
+
+
+@dataclass(frozen=True)
+class ClassAwareConfig:
+    """Settings of the class-aware variants (ignored by ``don``).
+
+    Attributes:
+        featuriser: Frame featuriser of the similarity graph (see ``cadon-viz graph --help``).
+        featuriser_weights: Weights file for featurisers that take one.
+        max_frames: Frames featurised per sequence (evenly spread).
+        classes: K, the number of classes DON+Hard's K-means forms (the protocol uses the
+            number of categories).
+        projection_steps: Training steps of DON+Hard's projection net.
+        own_positive: Share of DON+Hard's projection-net triplets whose positive is another
+            frame of the anchor's own sequence (the rest walk the graph).
+        soft_weight: Scale of DON+Soft's cross-sequence term ``c L_nonmatch(A, N)`` against
+            the DON terms (the paper's loss: 1).
+        separate_negatives: Run DON+Soft's negative images through the network in a pass of
+            their own, so BatchNorm's statistics of the anchor pair are those of plain DON.
+        soft_normalise: What DON+Soft's cross-sequence hinge divides by: ``hard`` (the
+            paper's: its hard pairs, so it keeps full strength while any pair is inside the
+            margin) or ``all`` (all its pairs, so it fades as the objects separate).
+        soft_warmup: Steps over which DON+Soft's cross-sequence term ramps linearly from 0
+            to ``soft_weight`` (0: full weight from the first step).
+        graph: The similarity graph's build and walk parameters (lambda, N_l, N_g, the W+
+            kind, the walk's p and length, the negative draw); the seed is the run's.
+    """
+
+    featuriser: str = "shape-colour"
+    featuriser_weights: Path | None = None
+    max_frames: int | None = 50
+    classes: int = 2
+    projection_steps: int = 500
+    own_positive: float = 0.5
+    soft_weight: float = 1.0
+    separate_negatives: bool = False
+    soft_normalise: Literal["hard", "all"] = "hard"
+    soft_warmup: int = 0
+    graph: GraphConfig = field(default_factory=GraphConfig)
+
+    def __post_init__(self) -> None:
+        if self.classes < 1:
+            raise ValueError(f"class_aware.classes must be >= 1, got {self.classes}")
+        if self.projection_steps < 1:
+            raise ValueError(
+                f"class_aware.projection_steps must be >= 1, got {self.projection_steps}")
+        if not 0.0 <= self.own_positive <= 1.0:
+            raise ValueError(f"class_aware.own_positive must lie in [0, 1], got "
+                             f"{self.own_positive}")
+        if not self.soft_weight >= 0:
+            raise ValueError(f"class_aware.soft_weight must be >= 0, got {self.soft_weight}")
+        if self.soft_normalise not in ("hard", "all"):
+            raise ValueError(f"class_aware.soft_normalise must be 'hard' or 'all', got "
+                             f"{self.soft_normalise!r}")
+        if self.soft_warmup < 0:
+            raise ValueError(f"class_aware.soft_warmup must be >= 0, got {self.soft_warmup}")
+        if self.max_frames is not None and self.max_frames < 1:
+            raise ValueError(f"class_aware.max_frames must be >= 1, got {self.max_frames}")
 
 
 @dataclass(frozen=True)
