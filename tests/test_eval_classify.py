@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from cadon_viz.data import Dataset
-from cadon_viz.eval.classify import classify_table, held_out_split, map_clusters, markdown_table
+from cadon_viz.eval.classify import classify_table, held_out_split, markdown_table
 from cadon_viz.eval.classify import score as classify_score
+from cadon_viz.graph.classes import hungarian_mapping
 from cadon_viz.graph.features import make_featuriser
 from cadon_viz.testing import write_sphere_scene
 
@@ -13,7 +14,7 @@ from cadon_viz.testing import write_sphere_scene
 def test_mapping_recovers_a_permutation():
     labels = np.array([0, 0, 1, 1, 2, 2, 2])
     clusters = np.array([2, 2, 0, 0, 1, 1, 0])  # a relabelling with one mistake
-    assert map_clusters(clusters, labels) == {2: 0, 0: 1, 1: 2}
+    assert hungarian_mapping(clusters, labels) == {2: 0, 0: 1, 1: 2}
 
 
 def test_score_on_planted_blobs_with_permuted_labels():

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cadon_viz.data.scene import Dataset, Frame, Scene
+from cadon_viz.graph.classes import fit_kmeans, hungarian_mapping
 
 
 @dataclass(frozen=True)
@@ -60,23 +61,12 @@ def sample_frames(scenes: Sequence[Scene], n: int, seed: int) -> list[tuple[Scen
     return [pool[i] for i in sorted(keep)]
 
 
-def map_clusters(train_clusters: np.ndarray, train_labels: np.ndarray) -> dict[int, int]:
-    """Cluster -> label by the Hungarian assignment maximising training agreement."""
-    from scipy.optimize import linear_sum_assignment
-
-    table = np.zeros((train_clusters.max() + 1, train_labels.max() + 1), dtype=np.int64)
-    np.add.at(table, (train_clusters, train_labels), 1)
-    rows, cols = linear_sum_assignment(table, maximize=True)
-    return {int(r): int(c) for r, c in zip(rows, cols, strict=True)}
-
-
 def score(train_x, train_y, test_x, test_y, k: int, seed: int = 0) -> dict[str, float]:
     """K-means on train, Hungarian mapping from train, accuracy / NMI / ARI on test."""
-    from sklearn.cluster import KMeans
     from sklearn.metrics import adjusted_rand_score, normalized_mutual_info_score
 
-    km = KMeans(n_clusters=k, n_init=10, random_state=seed).fit(train_x)
-    mapping = map_clusters(km.labels_, train_y)
+    km = fit_kmeans(train_x, k, seed)
+    mapping = hungarian_mapping(km.labels_, train_y)
     test_clusters = km.predict(test_x)
     predicted = np.array([mapping.get(int(c), -1) for c in test_clusters])
     return {

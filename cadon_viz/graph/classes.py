@@ -36,7 +36,9 @@ __all__ = [
     "ProjectionResult",
     "agreement",
     "discover_classes",
+    "fit_kmeans",
     "hungarian_accuracy",
+    "hungarian_mapping",
     "kmeans_classes",
     "train_projection",
     "triplet_loss",
@@ -79,6 +81,23 @@ def hungarian_accuracy(pred: Sequence[Hashable], true: Sequence[Hashable]) -> fl
         return 1.0
     rows, cols = linear_sum_assignment(table, maximize=True)
     return float(table[rows, cols].sum() / table.sum())
+
+
+def hungarian_mapping(pred: np.ndarray, true: np.ndarray) -> dict[int, int]:
+    """Predicted class -> true class by the one-to-one assignment that agrees most often.
+
+    Args:
+        pred: ``(n,)`` non-negative int predicted class per item.
+        true: ``(n,)`` non-negative int true class per item.
+
+    Returns:
+        The assignment; a predicted class left without a true class is not a key.
+    """
+    pred, true = np.asarray(pred, dtype=np.int64), np.asarray(true, dtype=np.int64)
+    table = np.zeros((pred.max() + 1, true.max() + 1), dtype=np.int64)
+    np.add.at(table, (pred, true), 1)
+    rows, cols = linear_sum_assignment(table, maximize=True)
+    return {int(r): int(c) for r, c in zip(rows, cols, strict=True)}
 
 
 @dataclass(frozen=True)
@@ -130,14 +149,19 @@ def agreement(pred: Sequence[Hashable], true: Sequence[Hashable | None]) -> Agre
     )
 
 
-def kmeans_classes(embeddings: np.ndarray, k: int, seed: int = 0, n_init: int = 10) -> np.ndarray:
-    """K-means of ``(n, D)`` per-node embeddings into ``min(k, n)`` classes; ``(n,)`` int64."""
+def fit_kmeans(x: np.ndarray, k: int, seed: int = 0, n_init: int = 10):
+    """scikit-learn's K-means fitted to ``(n, D)`` points (their dtype kept) with
+    ``min(k, n)`` clusters; its ``predict`` assigns new points."""
     from sklearn.cluster import KMeans
 
-    x = np.asarray(embeddings, dtype=np.float64)
     k = max(1, min(int(k), len(x)))
-    km = KMeans(n_clusters=k, n_init=n_init, random_state=seed).fit(x)
-    return _relabel(km.labels_)
+    return KMeans(n_clusters=k, n_init=n_init, random_state=seed).fit(x)
+
+
+def kmeans_classes(embeddings: np.ndarray, k: int, seed: int = 0, n_init: int = 10) -> np.ndarray:
+    """K-means of ``(n, D)`` per-node embeddings into ``min(k, n)`` classes; ``(n,)`` int64."""
+    x = np.asarray(embeddings, dtype=np.float64)
+    return _relabel(fit_kmeans(x, k, seed, n_init).labels_)
 
 
 def _relabel(labels: np.ndarray) -> np.ndarray:
