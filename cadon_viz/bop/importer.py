@@ -25,11 +25,15 @@ from cadon_viz.data import layout
 from cadon_viz.data.errors import DatasetError
 from cadon_viz.data.files import atomic_write_text, atomic_write_yaml
 from cadon_viz.data.scene import ObjectInfo, SceneMeta, evenly_spaced
-from cadon_viz.data.scene_files import DEPTH_SCALE, pose_entry_text, write_camera_info
+from cadon_viz.data.scene_files import (
+    DEPTH_SCALE,
+    PROJECTED_KEYPOINTS_FORMAT,
+    pose_entry_text,
+    write_camera_info,
+)
 from cadon_viz.errors import OptionError, writable_dir
 
 TMP_DIR = ".import-bop.tmp"
-KEYPOINT_FORMAT = "cadon_viz.sim.keypoints/1"  # what cadon_viz.eval.benchmark reads
 
 
 @dataclass(frozen=True)
@@ -326,7 +330,7 @@ def write_scene(root: Path, split: str, plan: ScenePlan, catalogue: ObjectCatalo
     meta = scene_meta(root, split, plan, catalogue)
     cats = sorted({o.category for o in meta.objects if o.category is not None})
     atomic_write_yaml(layout.projected_keypoints_path(dst), {
-        "format": KEYPOINT_FORMAT,
+        "format": PROJECTED_KEYPOINTS_FORMAT,
         "source": "farthest points of each BOP model, visible by depth test "
                   f"({convert.VISIBILITY_TOL_M * 1000:g} mm) within the visible mask",
         "categories": {c: catalogue.category_keypoints(c) for c in cats},

@@ -18,6 +18,8 @@ from cadon_viz.data.errors import DatasetError
 from cadon_viz.data.files import atomic_write_bytes, atomic_write_yaml, dump_yaml, read_yaml
 
 DEPTH_SCALE = 1000.0  # depth PNG units per metre
+# the simulator's keypoints projected into every frame (layout.projected_keypoints_path)
+PROJECTED_KEYPOINTS_FORMAT = "cadon_viz.sim.keypoints/1"
 CANONICAL_RANGE = 1.0  # canonical coordinates live in [-1, 1]
 
 
@@ -202,6 +204,19 @@ def write_camera_info(path: Path, K: np.ndarray, width: int, height: int) -> Non
             "projection_matrix": {"rows": 3, "cols": 4, "data": [float(x) for x in P.ravel()]},
         },
     )
+
+
+def read_projected_keypoints(path: Path) -> dict:
+    """Reads a scene's projected keypoint file (written by the simulator or the BOP import).
+
+    Raises:
+        DatasetError: if the file is missing, malformed or of another format.
+    """
+    data = read_yaml(path)
+    if not isinstance(data, dict) or data.get("format") != PROJECTED_KEYPOINTS_FORMAT:
+        raise DatasetError(
+            path, f"not a simulation keypoint file (format {PROJECTED_KEYPOINTS_FORMAT})")
+    return data
 
 
 def pose_entry_to_matrix(entry: Any) -> np.ndarray:

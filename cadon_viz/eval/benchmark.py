@@ -14,7 +14,6 @@ from pathlib import Path
 
 from cadon_viz.data import layout
 from cadon_viz.data.errors import DatasetError
-from cadon_viz.data.files import read_yaml
 from cadon_viz.data.keypoints import (
     OCCLUDED,
     VISIBLE,
@@ -27,16 +26,12 @@ from cadon_viz.data.keypoints import (
     now_iso,
 )
 from cadon_viz.data.scene import Dataset, Scene, evenly_spaced
-
-SIM_FORMAT = "cadon_viz.sim.keypoints/1"
+from cadon_viz.data.scene_files import read_projected_keypoints
 
 
 def read_sim_keypoints(scene: Scene) -> dict:
-    path = layout.projected_keypoints_path(scene.path)
-    data = read_yaml(path)
-    if not isinstance(data, dict) or data.get("format") != SIM_FORMAT:
-        raise DatasetError(path, f"not a simulation keypoint file (format {SIM_FORMAT})")
-    return data
+    """The simulator's projected keypoints of ``scene`` (:func:`read_projected_keypoints`)."""
+    return read_projected_keypoints(layout.projected_keypoints_path(scene.path))
 
 
 def benchmark_scenes(dataset: Dataset) -> tuple[list[Scene], list[Scene]]:

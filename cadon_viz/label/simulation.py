@@ -21,9 +21,10 @@ def sim_labels(scene: Scene, frame: int, schema: Schema) -> dict[LabelKey, Label
     Raises:
         DatasetError: if the scene has no simulation keypoint file.
     """
-    from cadon_viz.eval.benchmark import read_sim_keypoints
+    from cadon_viz.data import layout
+    from cadon_viz.data.scene_files import read_projected_keypoints
 
-    truth = read_sim_keypoints(scene)
+    truth = read_projected_keypoints(layout.projected_keypoints_path(scene.path))
     instances = {int(k): v for k, v in (truth.get("instances") or {}).items()}
     frames = {int(k): v for k, v in (truth.get("frames") or {}).items()}
     _, width, height = scene.camera

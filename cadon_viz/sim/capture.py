@@ -37,14 +37,18 @@ import numpy as np
 from cadon_viz.data import ObjectInfo, SceneMeta, SceneWriter, layout
 from cadon_viz.data.errors import DatasetError
 from cadon_viz.data.files import atomic_write_yaml, read_yaml
-from cadon_viz.data.scene_files import read_depth, read_instance_mask, read_pose_data
+from cadon_viz.data.scene_files import (
+    PROJECTED_KEYPOINTS_FORMAT,
+    read_depth,
+    read_instance_mask,
+    read_pose_data,
+)
 from cadon_viz.sim import maths
 from cadon_viz.sim.objects import ObjectAsset, ObjectSet
 from cadon_viz.sim.truth import FrameTruth, RenderedFrame
 from cadon_viz.sim.workers import FrameWorkers
 from cadon_viz.sim.world import World
 
-KEYPOINT_FORMAT = "cadon_viz.sim.keypoints/1"
 IN_FLIGHT = 2  # frames handed to the workers and not yet committed
 
 
@@ -300,7 +304,7 @@ def capture_scene(world: World, plan: ScenePlan, objects: ObjectSet, scene_dir: 
     if n_frames != plan.frames:  # fewer viewpoints were reachable than planned
         writer.write_meta(_meta(plan, n_frames, world.renderer, extra_meta or {}))
     atomic_write_yaml(kp_file, {
-        "format": KEYPOINT_FORMAT,
+        "format": PROJECTED_KEYPOINTS_FORMAT,
         "categories": {c.name: {k: list(v) for k, v in c.keypoints.items()}
                        for c in objects.categories.values()
                        if any(p.asset.category == c.name for p in plan.placements)},
