@@ -2,7 +2,9 @@
 
 The command line, the training variants and the graph featurisers each keep one
 :class:`LazyRegistry`: a name maps to the object itself or to a ``"module:attribute"``
-string, which :func:`resolve` imports the first time the name is asked for. A module can so
+string, which :func:`resolve` looks up each time the name is asked for (the module is
+imported the first time; later lookups find it in ``sys.modules``, so a patched attribute is
+seen). A module can so
 name what lives in a module that builds on it (the class-aware variants build on
 ``train/variants.py``), and ``--help`` imports no more than it shows.
 
@@ -35,7 +37,7 @@ class LazyRegistry(Generic[T]):
     """Names -> values (or ``"module:attribute"`` strings resolved on first use).
 
     Iteration, :meth:`names` and ``in`` follow the order of registration and never import
-    anything; :meth:`get` resolves a string once and keeps the object.
+    anything; :meth:`get` resolves a string on every call (cheap once imported).
 
     Args:
         kind: What the values are, for messages (``"training variant"``).
@@ -87,7 +89,7 @@ class LazyRegistry(Generic[T]):
         self._entries.pop(name, None)
 
     def peek(self, name: str) -> T | str:
-        """The value of ``name`` as stored: a ``"module:attribute"`` string until resolved.
+        """The value of ``name`` as stored: an object or a ``"module:attribute"`` string.
 
         Raises:
             KeyError: for a name that is not registered.
@@ -95,15 +97,13 @@ class LazyRegistry(Generic[T]):
         return self._entries[name]
 
     def get(self, name: str) -> T:
-        """The value of ``name``, imported on the first call when it is a string.
+        """The value of ``name``, looked up by :func:`resolve` when it is a string.
 
         Raises:
             KeyError: for a name that is not registered.
         """
         value = self._entries[name]
-        if isinstance(value, str):
-            value = self._entries[name] = resolve(value)
-        return value
+        return resolve(value) if isinstance(value, str) else value
 
     def items(self) -> list[tuple[str, T]]:
         """Every ``(name, value)``, resolving them all (imports every module named)."""

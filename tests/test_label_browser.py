@@ -1,8 +1,8 @@
 """The labelling tool in a real headless chromium, against `cadon-label serve` subprocesses.
 
 Every action is a real mouse click on the page: canvas clicks aimed at image pixels (see
-test_label_support.LabelDriver.calibrate), buttons and dropdowns of the control panel. What
-is checked is what the page shows and what the journal on disk holds.
+cadon_viz.testing.label_driver.LabelDriver.calibrate), buttons and dropdowns of the control
+panel. What is checked is what the page shows and what the journal on disk holds.
 """
 
 from __future__ import annotations

@@ -28,13 +28,13 @@ from cadon_viz.train.variants import (
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 
 
-def test_strings_resolve_on_first_use_only():
+def test_strings_resolve_on_use_only():
     table = LazyRegistry("thing", {"join": "os.path:join", "one": 1})
     assert table.names() == ("join", "one") and "join" in table and len(table) == 2
     assert table.peek("join") == "os.path:join"  # nothing imported yet
     import os.path
 
-    assert table.get("join") is os.path.join and table.peek("join") is os.path.join
+    assert table.get("join") is os.path.join and table.peek("join") == "os.path:join"
     assert table.get("one") == 1
     with pytest.raises(KeyError):
         table.get("nope")

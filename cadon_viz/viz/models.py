@@ -64,7 +64,7 @@ class PositionModel:
 class ColourModel:
     """Descriptor = RGB in ``[0, 1]``: matches the pixel of nearest colour.
 
-    On :func:`tests.synthetic.write_sphere_scene` scenes, whose sphere is
+    On :func:`cadon_viz.testing.spheres.write_sphere_scene` scenes, whose sphere is
     coloured by its world normal, this is the true correspondence.
     """
 
