@@ -108,3 +108,33 @@ class LazyRegistry(Generic[T]):
     def items(self) -> list[tuple[str, T]]:
         """Every ``(name, value)``, resolving them all (imports every module named)."""
         return [(name, self.get(name)) for name in self.names()]
+
+
+def lazy_exports(package: str, exports: Mapping[str, str]) -> tuple[
+        list[str], Callable[[str], Any], Callable[[], list[str]]]:
+    """A package's public face, imported on first use (PEP 562 ``__getattr__``).
+
+    A package ``__init__`` names what it offers and the module each name lives in, so that
+    ``from cadon_viz.model import DescriptorModel`` works while ``import cadon_viz.model``
+    (which importing any of its modules does first) stays free of torch and viser::
+
+        __all__, __getattr__, __dir__ = lazy_exports(__name__, {"DescriptorModel": "infer"})
+
+    Args:
+        package: The package's ``__name__``.
+        exports: Public name -> the package's module (relative name) that defines it.
+
+    Returns:
+        ``(__all__, __getattr__, __dir__)`` for the package's namespace.
+    """
+    names = sorted(exports)
+
+    def getattr_(name: str) -> Any:
+        if name not in exports:
+            raise AttributeError(f"module {package!r} has no attribute {name!r}")
+        return resolve(f"{package}.{exports[name]}:{name}")
+
+    def dir_() -> list[str]:
+        return names
+
+    return names, getattr_, dir_

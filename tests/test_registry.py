@@ -96,3 +96,28 @@ def test_docs_example_registers_a_variant_that_trains(tiny_sim, tmp_path):
             batch.images.numpy()).all()
     finally:
         VARIANTS.remove("don-matches-only")
+
+
+PACKAGES = ("data", "model", "graph", "eval", "train", "sim", "recon", "viz", "label")
+
+
+def test_every_public_name_of_every_package_resolves():
+    import importlib
+
+    for package in PACKAGES:
+        module = importlib.import_module(f"cadon_viz.{package}")
+        assert module.__all__, package
+        for name in module.__all__:
+            assert getattr(module, name) is not None, f"cadon_viz.{package}.{name}"
+        with pytest.raises(AttributeError, match="no attribute"):
+            module.not_a_public_name  # noqa: B018
+
+
+def test_importing_the_packages_imports_neither_torch_nor_viser():
+    import subprocess
+    import sys
+
+    code = ("import sys\n" + "".join(f"import cadon_viz.{p}\n" for p in PACKAGES)
+            + "print('torch' in sys.modules, 'viser' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False"]
