@@ -58,8 +58,10 @@ class SceneMeta:
         mesh: TSDF mesh path relative to the scene folder, once reconstructed.
         ground_truth: Free-form simulation ground truth (object poses, sizes,
             keypoint file), present only for generated data.
-        split: ``train`` (default) or ``test``: test scenes (held-out instances) are never
-            used for training or for the similarity graph.
+        split: ``train`` (default) or ``test``: test scenes (held-out instances, the
+            evaluation's clutter scenes) are never used for training or for the similarity
+            graph; in a dataset with a test split, a ``multi_object`` scene marked ``train``
+            is a multi-object training scene, never evaluated.
     """
 
     kind: SceneKind = "single_object"
@@ -307,6 +309,24 @@ class Dataset:
         """Single-object sequences of the training split (what training and the graph use)."""
         return [s for s in self.scenes
                 if s.meta.kind == "single_object" and s.meta.split == "train" and len(s) > 0]
+
+    def has_test_split(self) -> bool:
+        """Whether any scene is marked ``split: test`` (a dataset with a split)."""
+        return any(s.meta.split == "test" for s in self.scenes)
+
+    def evaluation_clutter(self) -> list[Scene]:
+        """Multi-object scenes the evaluation uses (``cadon-viz benchmark``, ``eval
+        landing``): those of the test split, or every one in a dataset without a split."""
+        multi = self.by_kind("multi_object")
+        return [s for s in multi if s.meta.split == "test"] if self.has_test_split() else multi
+
+    def training_clutter(self) -> list[Scene]:
+        """Multi-object scenes of the training split with a frame (within-scene pairs,
+        ``--clutter.multi-object``); none in a dataset without a split, whose multi-object
+        scenes are all evaluation scenes."""
+        if not self.has_test_split():
+            return []
+        return [s for s in self.by_kind("multi_object") if s.meta.split == "train" and len(s) > 0]
 
     def __iter__(self) -> Iterator[Scene]:
         return iter(self.scenes)

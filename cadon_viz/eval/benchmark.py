@@ -2,7 +2,8 @@
 
 Query images are frames of the *test-split* single-object sequences (held-out
 instances; every single-object sequence when a dataset has no split), targets
-those sequences and every multi-object scene. Keypoints come from each scene's
+those sequences and the multi-object scenes of the test split (every multi-object scene
+when a dataset has no split; multi-object *training* scenes never). Keypoints come from each scene's
 ``processed/ground_truth/keypoints.yaml`` (see :mod:`cadon_viz.sim.capture`):
 visible ones get visibility 2, projected inside the image but hidden 1, outside
 the image none.
@@ -41,7 +42,7 @@ def benchmark_scenes(dataset: Dataset) -> tuple[list[Scene], list[Scene]]:
 
     singles = [s for s in dataset.by_kind("single_object") if has_truth(s)]
     test = [s for s in singles if s.meta.split == "test"]
-    multi = [s for s in dataset.by_kind("multi_object") if has_truth(s)]
+    multi = [s for s in dataset.evaluation_clutter() if has_truth(s)]  # not training scenes
     return (test or singles), multi
 
 

@@ -150,7 +150,8 @@ def sample_clicks(dataset: Dataset, frames_per_scene: int = 4, clicks_per_frame:
 
     Sources are the single-object test sequences (all single-object sequences when the
     dataset has no test split) with one labelled object; clicks are drawn from the pixels
-    of that object's instance. Targets are the frames of the multi-object scenes. With
+    of that object's instance. Targets are the frames of the evaluation's multi-object scenes
+    (``Dataset.evaluation_clutter``: the test split's, never training clutter). With
     ``training_sequences`` and a test split, clicks are also drawn (after the others, with
     their own seeded draw, so the held-out clicks stay the same) from that many training
     sequences, chosen by the seed (``None``: as many as the held-out sources); they carry
@@ -165,7 +166,7 @@ def sample_clicks(dataset: Dataset, frames_per_scene: int = 4, clicks_per_frame:
     rng = np.random.default_rng(seed)
     singles = [s for s in dataset.by_kind("single_object") if main_object(s) is not None]
     sources = [s for s in singles if s.meta.split == "test"] or singles
-    clutter = dataset.by_kind("multi_object")
+    clutter = dataset.evaluation_clutter()  # multi-object training scenes left out
     if not sources or not clutter:
         raise ValueError(f"{dataset.root}: needs single-object sequences with one labelled "
                          f"object and multi-object scenes (has {len(sources)} and "

@@ -127,11 +127,13 @@ def plan_sequence(name: str, asset: ObjectAsset, objects: ObjectSet, frames: int
 
 def plan_clutter(name: str, objects: ObjectSet, n_objects: int, n_distractors: int, frames: int,
                  rng: np.random.Generator, table_z: float, azimuth_center: float,
-                 vertices_of) -> ScenePlan:
+                 vertices_of, split: str = "test") -> ScenePlan:
     """Several instances of different categories plus distractors, packed closely.
 
     Args:
         vertices_of: ``asset -> (N, 3)`` vertices (bounding-box corners for URDFs).
+        split: ``test`` (the evaluation's clutter scenes) or ``train`` (multi-object
+            training scenes; ``objects`` then holds the training instances only).
     """
     by_cat = {c: v for c, v in objects.by_category().items() if v}
     cats = list(by_cat)
@@ -165,7 +167,7 @@ def plan_clutter(name: str, objects: ObjectSet, n_objects: int, n_distractors: i
     )
     light, tint = _looks(rng)
     return ScenePlan(name, "multi_object", tuple(placements), tuple(candidates), frames, light,
-                     tint, "test")
+                     tint, split)
 
 
 # --------------------------------------------------------------------------- capture

@@ -19,6 +19,7 @@ def generate(
     renderer: str = "auto",
     workers: int = 1,
     force: bool = False,
+    train_clutter_scenes: int | None = None,
 ) -> int:
     """Generates a simulated dataset: a Panda-held RGB-D camera around procedural or user objects.
 
@@ -40,6 +41,9 @@ def generate(
             renders (0: all in one process).
         force: Replace the scenes of OUT that were generated with another preset, seed or
             size (they are deleted and generated again with these settings).
+        train_clutter_scenes: Multi-object training scenes of the training instances only
+            (split train: never benchmarked or evaluated), for within-scene pairs in
+            training (`cadon-viz train --clutter.multi-object P`); default the preset's (0).
     """
     import sys
 
@@ -48,6 +52,8 @@ def generate(
     from cadon_viz.sim.presets import generate_dataset
 
     at_least("--workers", workers, 0)
+    if train_clutter_scenes is not None:
+        at_least("--train-clutter-scenes", train_clutter_scenes, 0)
     for option, side in (("--width", width), ("--height", height)):  # sizes before any work
         if side is not None:
             at_least(option, side, 8)
@@ -57,7 +63,8 @@ def generate(
     try:
         summary = generate_dataset(out, preset=preset, seed=seed, width=width, height=height,
                                    meshes=meshes, categories=categories, renderer=renderer,
-                                   workers=workers, force=force)
+                                   workers=workers, force=force,
+                                   train_clutter_scenes=train_clutter_scenes)
     except KeyboardInterrupt:
         print(f"\ninterrupted: every committed frame is kept; run the same command again "
               f"to resume: {invocation()}", file=sys.stderr)

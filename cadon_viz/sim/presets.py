@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from cadon_viz.errors import at_least
 from cadon_viz.geometry import intrinsics_from_fov
 from cadon_viz.sim import capture, objects, settings
 from cadon_viz.sim.workers import FrameWorkers
@@ -40,6 +41,11 @@ class Preset:
         clutter_frames: Frames per clutter scene.
         clutter_objects: Category instances per clutter scene.
         clutter_distractors: Distractors per clutter scene.
+        train_clutter_scenes: Multi-object *training* scenes (``split: train``), each
+            ``clutter_objects`` of the instances the training sequences show (never a
+            held-out one; no distractor) in ``clutter_frames`` frames, laid out by draws
+            of their own (not the test scenes'), for within-scene pairs in training
+            (``--clutter.multi-object``).
         width: Image width.
         height: Image height.
         hfov_deg: Horizontal field of view.
@@ -56,6 +62,7 @@ class Preset:
     clutter_frames: int = 8
     clutter_objects: int = 4
     clutter_distractors: int = 2
+    train_clutter_scenes: int = 0
     width: int = 160
     height: int = 120
     hfov_deg: float = 60.0
@@ -104,7 +111,8 @@ def scene_rng(seed: int, index: int) -> np.random.Generator:
 
 def plan_dataset(preset: Preset, object_set: objects.ObjectSet, seed: int, world: World
                  ) -> list[capture.ScenePlan]:
-    """Every scene of a dataset, in order: sequences, test sequences, clutter scenes."""
+    """Every scene of a dataset, in order: sequences, test sequences, clutter scenes, then
+    the multi-object training scenes (of the training instances only)."""
     cfg = world.config
     azimuth = float(np.arctan2(cfg.robot_xy[1], cfg.robot_xy[0]))  # from object to robot
     plans = []
@@ -134,6 +142,15 @@ def plan_dataset(preset: Preset, object_set: objects.ObjectSet, seed: int, world
             f"clutter_{j:03d}", object_set, preset.clutter_objects, preset.clutter_distractors,
             preset.clutter_frames, scene_rng(seed, 10_000 + j), cfg.table_z, azimuth,
             vertices_of))
+    # the instances the training sequences show: never a held-out one
+    shown = {id(train_order[i % len(train_order)]) for i in range(preset.sequences)}
+    training = replace(object_set, objects=tuple(a for a in object_set.objects
+                                                 if id(a) in shown), distractors=())
+    for j in range(preset.train_clutter_scenes):
+        plans.append(capture.plan_clutter(
+            f"train_clutter_{j:03d}", training, preset.clutter_objects, 0,
+            preset.clutter_frames, scene_rng(seed, 20_000 + j), cfg.table_z, azimuth,
+            vertices_of, split="train"))
     return plans
 
 
@@ -149,6 +166,7 @@ def generate_dataset(
     progress: bool | Callable[[int, int], None] = True,
     workers: int = 1,
     force: bool = False,
+    train_clutter_scenes: int | None = None,
 ) -> dict[str, Any]:
     """Generates (or resumes) a simulated dataset in the Dense Object Nets layout.
 
@@ -167,6 +185,9 @@ def generate_dataset(
             frame renders (0: in the render loop).
         force: Replace the scenes of ``out`` that were generated with other settings
             (without it, such scenes stop the run before anything is written).
+        train_clutter_scenes: Multi-object training scenes (default: the preset's, 0 for
+            every preset); adding some to a generated folder leaves its other scenes as
+            they are.
 
     Returns:
         Summary: ``scenes``, ``frames`` (in the dataset), ``new_frames`` (written by this
@@ -179,6 +200,9 @@ def generate_dataset(
             for a folder generated with other settings).
     """
     p = get_preset(preset, width, height)
+    if train_clutter_scenes is not None:
+        at_least("--train-clutter-scenes", train_clutter_scenes, 0)
+        p = replace(p, train_clutter_scenes=int(train_clutter_scenes))
     if (meshes is None) != (categories is None):
         raise ValueError("--meshes and --categories go together")
     out = Path(out)
