@@ -31,8 +31,15 @@ class ClutterConfig:
     variant (1 for DON, by class for DON+Hard, by the graph's confidence ``c`` for
     DON+Soft, by category for the +GT variants).
 
+    A step is, with probability ``multi_object``, a batch of *within-scene* pairs: two
+    frames of one multi-object training scene (``split: train``), matched by depth and
+    poses on object pixels, with DON's terms only (Dense Object Nets' MULTI_OBJECT type;
+    ``cadon_viz/train/multi_object.py``).
+
     Attributes:
         synthetic: Share of pairs that are synthetic clutter pairs (0: the paper's DON).
+        multi_object: Share of pairs that are within-scene pairs of multi-object training
+            scenes (0: none; ``synthetic + multi_object`` at most 1).
         objects: Most objects pasted into an image (1 to ``objects`` drawn uniformly).
         into: ``b`` pastes into the target image only, ``both`` into A and B.
         pasted_nonmatches: Non-matches per pair between A's object and pasted objects in B.
@@ -41,6 +48,7 @@ class ClutterConfig:
     """
 
     synthetic: float = 0.0
+    multi_object: float = 0.0
     objects: int = 2
     into: Literal["b", "both"] = "both"
     pasted_nonmatches: int = 3000
@@ -49,6 +57,13 @@ class ClutterConfig:
     def __post_init__(self) -> None:
         if not 0.0 <= self.synthetic <= 1.0:
             raise OptionError("--clutter.synthetic", f"must lie in [0, 1], got {self.synthetic}")
+        if not 0.0 <= self.multi_object <= 1.0:
+            raise OptionError("--clutter.multi-object",
+                              f"must lie in [0, 1], got {self.multi_object}")
+        if self.synthetic + self.multi_object > 1.0 + 1e-9:
+            raise OptionError("--clutter.multi-object",
+                              f"and --clutter.synthetic are shares of all pairs and sum to "
+                              f"at most 1, got {self.multi_object} + {self.synthetic}")
         at_least("--clutter.objects", self.objects, 1)
         at_least("--clutter.pasted-nonmatches", self.pasted_nonmatches, 0)
         if self.background_margin is not None and not self.background_margin > 0:

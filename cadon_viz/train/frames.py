@@ -52,9 +52,15 @@ def _nearest(image: np.ndarray, height: int, width: int) -> np.ndarray:
     return image[rows[:, None], cols[None, :]]
 
 
-def load_frame(frame: Frame, height: int | None, width: int | None) -> FrameTensors:
-    """One frame as tensors (batch of one) at ``height x width`` (native when None)."""
-    rgb, depth, mask = frame.rgb(), frame.depth(), frame.mask()
+def load_frame(frame: Frame, height: int | None, width: int | None,
+               instances: bool = False) -> FrameTensors:
+    """One frame as tensors (batch of one) at ``height x width`` (native when None).
+
+    ``instances`` takes the mask as ``instance mask > 0`` (every object of a multi-object
+    frame; the object mask where a frame has no instance mask) instead of the object mask.
+    """
+    rgb, depth = frame.rgb(), frame.depth()
+    mask = frame.instance_mask() > 0 if instances else frame.mask()
     h, w = height or frame.height, width or frame.width
     K = np.asarray(frame.K, np.float64)
     if (h, w) != (frame.height, frame.width):
@@ -78,11 +84,13 @@ class FrameStore:
         height: Training image height (None: native).
         width: Training image width (None: native).
         max_cached: Most frames kept; beyond that the oldest are dropped.
+        instances: Masks from the instance masks (``instance > 0``, see :func:`load_frame`).
     """
 
     def __init__(self, scenes: list[Scene], height: int | None, width: int | None,
-                 max_cached: int = 4096):
+                 max_cached: int = 4096, instances: bool = False):
         self.scenes = scenes
+        self.instances = instances
         self.height, self.width = height, width
         self.max_cached = max_cached
         self._cache: dict[tuple[int, int], FrameTensors] = {}
@@ -93,7 +101,7 @@ class FrameStore:
             if len(self._cache) >= self.max_cached:
                 self._cache.pop(next(iter(self._cache)))
             frame = self.scenes[scene].frames[position]
-            self._cache[key] = load_frame(frame, self.height, self.width)
+            self._cache[key] = load_frame(frame, self.height, self.width, self.instances)
         return self._cache[key]
 
     def batch(self, keys: list[tuple[int, int]], device: torch.device) -> FrameTensors:

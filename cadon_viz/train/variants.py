@@ -35,6 +35,11 @@ from cadon_viz.registry import LazyRegistry
 from cadon_viz.train.clutter import ClutterPairs, clutter_pairs
 from cadon_viz.train.config import TrainConfig
 from cadon_viz.train.frames import FrameStore, PairSampler
+from cadon_viz.train.multi_object import (
+    MultiObjectBatch,
+    MultiObjectPairs,
+    conditional_synthetic,
+)
 
 
 @dataclass(frozen=True)
@@ -129,10 +134,17 @@ def variant_names() -> list[str]:
 
 
 def make_variant(name: str, context: VariantContext) -> Variant:
-    """Builds the registered variant ``name``."""
+    """Builds the registered variant ``name``; with ``clutter.multi_object`` > 0, inside a
+    :class:`MultiObjectMix` (whose own steps draw synthetic clutter pairs with the share
+    that keeps ``clutter.synthetic`` the share of all pairs)."""
     if name not in VARIANTS:
         raise ValueError(f"unknown training variant {name!r}; known: {', '.join(variant_names())}")
-    return VARIANTS.get(name)(context)
+    clutter = context.config.clutter
+    if clutter.multi_object <= 0:
+        return VARIANTS.get(name)(context)
+    own = replace(context.config, clutter=replace(clutter, synthetic=conditional_synthetic(
+        clutter)))
+    return MultiObjectMix(VARIANTS.get(name)(replace(context, config=own)), context)
 
 
 # --------------------------------------------------------------------------- don
@@ -277,3 +289,49 @@ class DonSampler:
 def make_don(context: VariantContext) -> Variant:
     """The ``don`` variant: a :class:`DonSampler`."""
     return DonSampler(context)
+
+
+# --------------------------------------------------------------------------- multi-object
+
+
+class MultiObjectMix:
+    """A variant whose steps are, with probability ``clutter.multi_object``, within-scene
+    pairs of multi-object training scenes with DON's three terms (for every variant: the
+    class-aware terms need one object per sequence), and the variant's own otherwise.
+
+    Every other attribute is the variant's (``graph``, ``scenes``, ``last_clutter``...).
+    ``Batch.info["data_type"]`` names the step's type: ``multi_object`` or ``variant``;
+    ``last_multi_object`` keeps the last multi-object step's pairs.
+
+    Args:
+        variant: The variant's sampler.
+        context: Dataset, configuration (the run's, as recorded) and device.
+    """
+
+    def __init__(self, variant: Variant, context: VariantContext):
+        self.variant = variant
+        cfg = context.config
+        self.share = cfg.clutter.multi_object
+        self.background_margin = cfg.clutter.background_margin
+        self.loss = cfg.loss
+        self.batch_size = cfg.batch_size
+        self.device = context.device
+        self.multi = MultiObjectPairs(context.dataset, cfg)
+        self.last_multi_object: MultiObjectBatch | None = None  # the last multi-object step
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.__dict__["variant"], name)
+
+    def sample(self, step: int, random: StepRandom) -> Batch:
+        if random.host.random() >= self.share:
+            batch = self.variant.sample(step, random)
+            return replace(batch, info=batch.info | {"data_type": "variant"})
+        out = self.multi.sample(self.batch_size, random.host, random.device, self.device)
+        self.last_multi_object = out
+        return Batch(
+            images=torch.cat([out.images_a, out.images_b]),
+            masks=torch.cat([out.masks_a, out.masks_b]),
+            terms=don_terms(out.corr, self.background_margin, self.loss),
+            info={"data_type": "multi_object", "frames": list(out.frames),
+                  "num_matches": len(out.corr.matches)},
+        )
