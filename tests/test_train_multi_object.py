@@ -222,3 +222,14 @@ def test_bad_shares_and_missing_scenes_are_refused(held):
     _, plain = held
     with pytest.raises(DatasetError, match="--train-clutter-scenes"):
         sampler_for(plain)
+
+
+def test_the_command_lines_take_the_options(capsys, tmp_path):
+    from bad_input_support import error_line, run_cli
+
+    code, text = run_cli(capsys, "generate", "--out", tmp_path / "g",
+                         "--train-clutter-scenes", "-1")
+    assert code == 1 and "--train-clutter-scenes: must be at least 0, got -1" in error_line(text)
+    code, text = run_cli(capsys, "train", tmp_path / "none", "--out", tmp_path / "run",
+                         "--clutter.multi-object", "0.8", "--clutter.synthetic", "0.5")
+    assert code == 2 and "sum to at most 1" in " ".join(text.split())  # as tyro words it
