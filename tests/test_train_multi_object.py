@@ -233,3 +233,21 @@ def test_the_command_lines_take_the_options(capsys, tmp_path):
     code, text = run_cli(capsys, "train", tmp_path / "none", "--out", tmp_path / "run",
                          "--clutter.multi-object", "0.8", "--clutter.synthetic", "0.5")
     assert code == 2 and "sum to at most 1" in " ".join(text.split())  # as tyro words it
+
+
+def test_a_split_on_held_out_sequences_alone_keeps_every_clutter_scene_evaluated(tmp_path):
+    """Only a test mark on a multi-object scene makes the unmarked ones training scenes."""
+    import numpy as np
+
+    from cadon_viz.data import Dataset, SceneMeta, SceneWriter
+
+    def scene(name: str, kind: str, split: str) -> None:
+        K = np.array([[50.0, 0, 32], [0, 50.0, 24], [0, 0, 1]])
+        SceneWriter(tmp_path / name, K, 64, 48, SceneMeta(kind=kind, split=split))
+
+    scene("held_out", "single_object", "test")
+    scene("clutter_a", "multi_object", "train")
+    scene("clutter_b", "multi_object", "train")
+    dataset = Dataset.open(tmp_path)
+    assert [s.name for s in dataset.evaluation_clutter()] == ["clutter_a", "clutter_b"]
+    assert dataset.training_clutter() == []

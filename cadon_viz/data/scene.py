@@ -60,8 +60,8 @@ class SceneMeta:
             keypoint file), present only for generated data.
         split: ``train`` (default) or ``test``: test scenes (held-out instances, the
             evaluation's clutter scenes) are never used for training or for the similarity
-            graph; in a dataset with a test split, a ``multi_object`` scene marked ``train``
-            is a multi-object training scene, never evaluated.
+            graph; where some ``multi_object`` scene is marked ``test``, one marked (or left)
+            ``train`` is a multi-object training scene, never evaluated.
     """
 
     kind: SceneKind = "single_object"
@@ -310,21 +310,23 @@ class Dataset:
         return [s for s in self.scenes
                 if s.meta.kind == "single_object" and s.meta.split == "train" and len(s) > 0]
 
-    def has_test_split(self) -> bool:
-        """Whether any scene is marked ``split: test`` (a dataset with a split)."""
-        return any(s.meta.split == "test" for s in self.scenes)
+    def _clutter_split(self) -> bool:
+        """Whether any multi-object scene is marked ``split: test`` (then the unmarked or
+        ``train`` ones are training scenes; otherwise every one is an evaluation scene, as in
+        a dataset whose held-out sequences alone carry the split)."""
+        return any(s.meta.split == "test" for s in self.by_kind("multi_object"))
 
     def evaluation_clutter(self) -> list[Scene]:
         """Multi-object scenes the evaluation uses (``cadon-viz benchmark``, ``eval
-        landing``): those of the test split, or every one in a dataset without a split."""
+        landing``): those marked ``split: test``, or every one where none is marked."""
         multi = self.by_kind("multi_object")
-        return [s for s in multi if s.meta.split == "test"] if self.has_test_split() else multi
+        return [s for s in multi if s.meta.split == "test"] if self._clutter_split() else multi
 
     def training_clutter(self) -> list[Scene]:
         """Multi-object scenes of the training split with a frame (within-scene pairs,
-        ``--clutter.multi-object``); none in a dataset without a split, whose multi-object
-        scenes are all evaluation scenes."""
-        if not self.has_test_split():
+        ``--clutter.multi-object``); none where no multi-object scene is marked
+        ``split: test``, since those are all evaluation scenes."""
+        if not self._clutter_split():
             return []
         return [s for s in self.by_kind("multi_object") if s.meta.split == "train" and len(s) > 0]
 
