@@ -5,7 +5,8 @@ Reads the correspondence metrics of checkpoints named ``don:dilated-STEP`` and
 ``bench/network_cost.py`` (its last line), and plots the fraction of pairs within 0.05 of
 the diagonal, single- and multi-object, against the wall time in dilated-step units.
 
-    python scripts/network_curve.py --metrics docs/results/clutter/network/seed*/metrics.json \
+    python scripts/network_curve.py \
+        --metrics docs/results/clutter/network/cans-books/seed*/metrics.json \
         --cost docs/results/clutter/network/network_cost.txt \
         --out docs/results/clutter/network/curve.png
 """
