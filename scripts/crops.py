@@ -111,7 +111,7 @@ def sheet(tiles: list[tuple[str, Image.Image]], cols: int) -> Image.Image:
 
 def audit(args) -> None:
     ds, schema = Dataset.open(args.dataset), load_schema(SCHEMA)
-    multi = {s.name for s in ds.by_kind("multi_object")}
+    multi = {s.name for s in ds.evaluation_clutter()}
     pool = []
     for scene_name, frame in chosen_frames(ds, args.multi, args.test, args.train):
         scene = ds.scene(scene_name)

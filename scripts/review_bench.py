@@ -60,7 +60,7 @@ def spread(indices: list[int], n: int) -> list[int]:
 def chosen_frames(ds: Dataset, multi: int, test: int, train: int) -> list[tuple[str, int]]:
     """Frames per multi-object scene, per held-out (test) sequence, per training sequence."""
     out = []
-    for scene in ds.by_kind("multi_object"):
+    for scene in ds.evaluation_clutter():
         out += [(scene.name, f) for f in spread(scene.indices, multi)]
     for scene in ds.by_kind("single_object"):
         n = test if scene.meta.split == "test" else train

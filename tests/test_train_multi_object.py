@@ -251,3 +251,12 @@ def test_a_split_on_held_out_sequences_alone_keeps_every_clutter_scene_evaluated
     dataset = Dataset.open(tmp_path)
     assert [s.name for s in dataset.evaluation_clutter()] == ["clutter_a", "clutter_b"]
     assert dataset.training_clutter() == []
+
+
+def test_the_labelling_tool_never_offers_a_training_clutter_scene(held):
+    from cadon_viz.label.progress import offered_scenes
+
+    dataset, _ = held
+    offered = {s.name for s in offered_scenes(dataset, "multi_object")}
+    training = {s.name for s in dataset.training_clutter()}
+    assert training and offered and not offered & training

@@ -12,7 +12,7 @@ from typing import Literal
 
 from cadon_viz.data.scene import Dataset
 from cadon_viz.label.frame import ImageKey
-from cadon_viz.label.progress import ImageProgress, progress
+from cadon_viz.label.progress import ImageProgress, offered_scenes, progress
 from cadon_viz.label.schema import Schema
 from cadon_viz.label.store import LabelStore
 
@@ -53,8 +53,8 @@ class LabelContext:
 
     def images(self) -> list[ImageKey]:
         """Every frame offered for labelling, in order."""
-        return [(s.name, i) for kind in self.kind_list() for s in self.dataset.by_kind(kind)
-                for i in s.indices]
+        return [(s.name, i) for kind in self.kind_list()
+                for s in offered_scenes(self.dataset, kind) for i in s.indices]
 
     def progress(self) -> list[ImageProgress]:
         """Labelled / expected keypoints of every offered image (see ``label.progress``)."""

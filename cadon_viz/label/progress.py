@@ -22,6 +22,15 @@ class ImageProgress:
     expected: int
 
 
+def offered_scenes(dataset: Dataset, kind: str) -> list:
+    """The scenes of ``kind`` offered for labelling: for ``multi_object`` the evaluation's
+    clutter scenes only (:meth:`Dataset.evaluation_clutter`), never training clutter scenes,
+    whose labels would put training images into the benchmark."""
+    if kind == "multi_object":
+        return dataset.evaluation_clutter()
+    return dataset.by_kind(kind)  # type: ignore[arg-type]
+
+
 def progress(store: LabelStore, dataset: Dataset, schema: Schema,
              kind: str = "multi_object") -> list[ImageProgress]:
     """Labelled vs expected keypoints for every frame of scenes of ``kind``.
@@ -31,7 +40,7 @@ def progress(store: LabelStore, dataset: Dataset, schema: Schema,
     counts = Counter((k.scene, k.frame) for k in store.labels())
     out = []
     known = set(schema.names())
-    for scene in dataset.by_kind(kind):  # type: ignore[arg-type]
+    for scene in offered_scenes(dataset, kind):
         per_frame = sum(
             len(schema.category(o.category).keypoints)
             for o in scene.meta.objects if o.category in known and not o.distractor
