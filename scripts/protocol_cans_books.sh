@@ -4,9 +4,10 @@
 #
 #   scripts/protocol_cans_books.sh                 # the report, then the recipe measurements
 #   SKIP_RECIPE=1 scripts/protocol_cans_books.sh   # the report only
-#   CLUTTER=recipe OUT=results/cb16_clutter scripts/protocol_cans_books.sh
-#       # every training with the clutter recipe (scripts/clutter_recipe.sh); the committed
-#       # report was made without it, as the paper trains (docs/results/clutter.md compares)
+#
+# This is the paper's training, which made the committed report. The same set with the clutter
+# recipe (scripts/clutter_recipe.sh: DON and DON+Soft, its own runs and results folders, the
+# same data and benchmark) is scripts/clutter_protocol.sh (docs/results/clutter.md).
 #
 # Part 1 (this script): the chosen recipe (ResNet-18 from random weights, 160x120, 1,000 steps
 # at lr 1e-3, batch 1, D = 16), the five methods at three training seeds (DON+Hard = DON+GT at
@@ -46,8 +47,6 @@ job generate-cb320 $V/cadon-viz generate --out data/cb320 --preset cans-books --
 
 export recipe="--lr 1e-3 --network.backbone resnet18 --network.no-imagenet --no-progress \
   --checkpoint-every 250 --keep-checkpoints 8 --iterations 1000 --network.descriptor-dim 16"
-source scripts/clutter_recipe.sh
-[ "${CLUTTER:-}" = recipe ] && recipe="$recipe $CLUTTER_RECIPE"
 runs() { [ "$1" = 0 ] && echo runs/cb || echo "runs/cb_seed$1"; }
 train() {  # train SEED VARIANT: runs/<seed folder>/<variant>-d16
   job "train-$2-seed$1" $V/cadon-viz train "$DATA" --variant "$2" --out "$(runs "$1")/$2-d16" \

@@ -16,6 +16,8 @@ recipe="--lr 1e-3 --network.backbone resnet18 --network.no-imagenet --no-progres
 source scripts/clutter_recipe.sh
 CLUTTER=${CLUTTER:-$CLUTTER_RECIPE}
 recipe="$recipe $CLUTTER"
+clutter_note=${CLUTTER// /}  # empty when CLUTTER is blank
+clutter_note=${clutter_note:+$CLUTTER}
 
 $V/cadon-viz demo --no-serve                 # data/demo (generate, reconstruct, check)
 $V/cadon-viz train data/demo --variant don --out runs/demo/don-d16 $recipe &
@@ -29,8 +31,8 @@ $V/cadon-viz eval landing data/demo --models runs/demo/don-d16 runs/demo/don-sof
   --reference don-d16 --out results/demo/landing
 how="trained on a CPU on the demo generator (cadon-viz generate --preset demo --seed 0, \
 160x120): resnet18 from random weights (no ImageNet here), D=16, 1,000 steps, lr 1e-3, batch 1, \
-seed 0, the recipe of docs/results/report.md, with clutter options: ${CLUTTER:-none}. Made by \
-scripts/ship_demo.sh."
+seed 0, the recipe of docs/results/report.md, with clutter options: ${clutter_note:-none}. \
+Made by scripts/ship_demo.sh."
 $V/cadon-viz ship runs/demo/don-d16 --out checkpoints/don_demo \
   --metrics results/demo/correspondence/metrics.json --notes "Dense Object Nets (don) $how"
 $V/cadon-viz ship runs/demo/don-soft-d16 --out checkpoints/don_soft_demo \

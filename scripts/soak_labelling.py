@@ -63,6 +63,7 @@ def plan(dataset: Path, clients: int = 2) -> list[list[Task]]:
     """Each client's tasks: the objects of every offered image, dealt out in turn."""
     from cadon_viz.data import Dataset
     from cadon_viz.label.frame import labelable_objects, object_title
+    from cadon_viz.label.progress import offered_scenes
     from cadon_viz.label.schema import load_schema
     from cadon_viz.label.simulation import sim_labels
     from cadon_viz.viz.cache import frame_label
@@ -71,7 +72,7 @@ def plan(dataset: Path, clients: int = 2) -> list[list[Task]]:
     tasks: list[list[Task]] = [[] for _ in range(clients)]
     turn = 0
     for kind in ("multi_object", "single_object"):
-        for scene in ds.by_kind(kind):
+        for scene in offered_scenes(ds, kind):  # what the tool offers
             for index in scene.indices:
                 mask = scene.frame(index).instance_mask()
                 sims = sim_labels(scene, index, schema)

@@ -224,6 +224,16 @@ def test_bad_shares_and_missing_scenes_are_refused(held):
         sampler_for(plain)
 
 
+def test_any_valid_pair_of_shares_builds_a_sampler(held):
+    """The variant's own steps draw synthetic pairs at S / (1 - P): a share above
+    (1 - P)^2 once failed the sum check of the rebuilt config."""
+    ds, _ = held
+    for synthetic, multi in ((0.4, 0.5), (0.0, 1.0), (0.9, 0.1)):
+        config = dataclasses.replace(
+            BASE, clutter=ClutterConfig(synthetic=synthetic, multi_object=multi))
+        assert sampler_for(ds, config=config).share == multi
+
+
 def test_the_command_lines_take_the_options(capsys, tmp_path):
     from bad_input_support import error_line, run_cli
 

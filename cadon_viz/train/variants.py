@@ -142,8 +142,8 @@ def make_variant(name: str, context: VariantContext) -> Variant:
     clutter = context.config.clutter
     if clutter.multi_object <= 0:
         return VARIANTS.get(name)(context)
-    own = replace(context.config, clutter=replace(clutter, synthetic=conditional_synthetic(
-        clutter)))
+    own = replace(context.config, clutter=replace(
+        clutter, synthetic=conditional_synthetic(clutter), multi_object=0.0))
     return MultiObjectMix(VARIANTS.get(name)(replace(context, config=own)), context)
 
 
@@ -320,7 +320,10 @@ class MultiObjectMix:
         self.last_multi_object: MultiObjectBatch | None = None  # the last multi-object step
 
     def __getattr__(self, name: str) -> Any:
-        return getattr(self.__dict__["variant"], name)
+        variant = self.__dict__.get("variant")
+        if variant is None:
+            raise AttributeError(name)
+        return getattr(variant, name)
 
     def sample(self, step: int, random: StepRandom) -> Batch:
         if random.host.random() >= self.share:
