@@ -3,7 +3,8 @@
 Usage: ``.venv/bin/python scripts/screenshots.py [--data data/demo] [--out docs/images]``.
 Starts the embedded default (demo dataset + checkpoints/), opens each panel, makes a real click
 on the Match panel's source image, and writes quickstart_{scenes,match,tsne,graph}.png, the
-Match panel's descriptor-colour view (quickstart_match_descriptors.png, full images, and
+same click with *Search above the table* on (quickstart_match_above_table.png), the Match
+panel's descriptor-colour view (quickstart_match_descriptors.png, full images, and
 quickstart_match_descriptors_objects.png, object-masked) and the Scenes panel's reconstruction
 in DON+Soft's descriptor colours (quickstart_scenes_descriptors.png). Also prints how long the
 app took from start to a page that answers a click, and for each model and target what the
@@ -39,6 +40,27 @@ def print_landing(data: Path, source, targets, results) -> None:
         print(f"click on {clicked.object} ({clicked.category}) -> {res.target}, {res.model}: "
               f"{outcome(ids[res.uv[1], res.uv[0]], objects, clicked)}"
               f" ({hit.object if hit else 'no object'})")
+
+
+def shoot_above_table(page, match, args) -> None:
+    """The same click with *Search above the table* on (quickstart_match_above_table.png),
+    where each match landed, then the option off again."""
+    before = match.clicks
+    match.above_table_checkbox.value = True
+    time.sleep(1.0)
+    if match.clicks == before:  # the option re-runs the last click; run it if it did not
+        match.click(match.last_pixel)
+    deadline = time.perf_counter() + 60
+    while match.clicks == before and time.perf_counter() < deadline:
+        time.sleep(0.1)
+    time.sleep(1.5)
+    print("with Search above the table:")
+    print_landing(args.data, match.source, match.targets, match.last_results)
+    page.screenshot(path=str(args.out / "quickstart_match_above_table.png"))
+    match.above_table_checkbox.value = False
+    if match.clicks == before + 1:
+        match.click(match.last_pixel)
+    time.sleep(1.0)
 
 
 def shoot_descriptor_views(page, session, out: Path) -> None:
@@ -126,6 +148,7 @@ def main() -> None:
             print_landing(args.data, match.source, match.targets, match.last_results)
             time.sleep(1.5)
             page.screenshot(path=str(args.out / "quickstart_match.png"))
+            shoot_above_table(page, match, args)
             shoot_descriptor_views(page, session, args.out)
 
             session.show("TSNE")
