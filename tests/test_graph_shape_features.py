@@ -8,10 +8,14 @@ import pytest
 from cadon_viz.data import Dataset
 from cadon_viz.graph.features import FeaturiserError, featurise_sequences, make_featuriser
 from cadon_viz.graph.shape_features import (
+    ShapeColourConfig,
     ShapeColourFeaturiser,
+    ShapeProportionColourFeaturiser,
+    block_weights,
     colour_histogram,
     extent,
     object_points,
+    proportions,
     voxel_downsample,
 )
 from cadon_viz.testing import write_sphere_scene
@@ -107,3 +111,40 @@ def test_frames_seen_by_fit_are_summarised_once(spheres, monkeypatch):
     scenes = spheres.training_sequences()
     featurise_sequences(scenes, make_featuriser("shape-colour"))
     assert len(calls) == sum(len(s.frames) for s in scenes)  # fit read them; reuse after
+
+
+def test_proportions_do_not_change_with_size():
+    rng = np.random.default_rng(0)
+    points = rng.normal(size=(400, 3)) * [0.05, 0.03, 0.01]
+    small, large = extent(points), extent(2.5 * points)
+    np.testing.assert_allclose(large, 2.5 * small)
+    np.testing.assert_allclose(proportions(large), proportions(small))
+    np.testing.assert_allclose(proportions(small), small[1:] / small[0])
+    assert proportions(np.zeros(3)).tolist() == [0.0, 0.0]
+
+
+def test_proportion_block_is_weighted_and_absent_at_weight_zero():
+    plain = block_weights(ShapeColourConfig())
+    assert len(plain) == 3 + 16 * 2 + 4  # shape-colour as before: extent, colour
+    weighted = block_weights(ShapeColourConfig(proportion_weight=2.0))
+    assert len(weighted) == len(plain) + 2
+    np.testing.assert_allclose(weighted[3:5], 2.0 / np.sqrt(2))
+    np.testing.assert_allclose(weighted[:3], plain[:3])
+    np.testing.assert_allclose(weighted[5:], plain[3:])
+    with pytest.raises(ValueError, match="weights must be >= 0"):
+        ShapeColourConfig(proportion_weight=-1.0)
+
+
+def test_shape_proportion_colour_sets_two_sizes_of_one_shape_together(spheres):
+    scenes = spheres.training_sequences()
+    feat = make_featuriser("shape-proportion-colour")
+    out = featurise_sequences(scenes, feat)
+    assert out.features.shape == (15, ShapeColourFeaturiser().dim + 2)
+    raw = {s.meta.objects[0].object: feat.summaries(list(s.frames)).mean(0) for s in scenes}
+    small, big = raw["small_red"], raw["big_red"]
+    assert big[0] > 2 * small[0]  # extents in cm differ with the radius (0.05 against 0.12 m)
+    # the proportions stay within 30% (the eroded rim of the small sphere at 64 x 48 px
+    # flattens its visible cap a little), where the extents differ 2.4 times
+    np.testing.assert_allclose(small[3:5], big[3:5], rtol=0.3)
+    with pytest.raises(FeaturiserError, match="positive proportion weight"):
+        ShapeProportionColourFeaturiser(ShapeColourConfig())

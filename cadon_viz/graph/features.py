@@ -238,6 +238,7 @@ FEATURISERS: LazyRegistry[Factory] = LazyRegistry("featuriser", {
     "masked-descriptor": "cadon_viz.graph.learned_features:make_masked_descriptor",
     "contrastive": "cadon_viz.graph.learned_features:make_contrastive",
     "shape-colour": "cadon_viz.graph.shape_features:make_shape_colour",
+    "shape-proportion-colour": "cadon_viz.graph.shape_features:make_shape_proportion_colour",
 }, allow_replace=True)
 """name -> factory, or ``"module:function"`` resolved on first use (keeps imports lazy)."""
 

@@ -7,14 +7,19 @@ visible part of the object as a point cloud. Two view-robust summaries of one fr
   first, in centimetres, after a voxel down-sampling that makes the density uniform (near
   surfaces are not over-counted). A can and a book differ in these three numbers from every
   side; instances of one category differ in size.
+* **Proportions** (``shape-proportion-colour`` only): the second and third extent over the
+  first. They do not change with size, so two cans of different sizes (or an apple and an
+  orange) agree in them where they differ in extent and colour.
 * **Colour**: a hue x saturation histogram of the chromatic mask pixels plus a value
   histogram of the grey ones (saturation below ``min_saturation``), normalised to sum 1
   and square-rooted (so the Euclidean distance is the Hellinger distance between the
   histograms).
 
 :meth:`ShapeColourFeaturiser.fit` standardises every dimension on the training sequences
-and weights each block by ``1 / sqrt(its dimension)``, so the 3 extent numbers weigh as
-much as the whole colour histogram in a Euclidean distance. Everything is deterministic;
+and weights each block by ``1 / sqrt(its dimension)`` times the block's weight (extent 1.5,
+colour 1, proportions 0 for ``shape-colour`` and 2 for ``shape-proportion-colour``), so the
+3 extent numbers weigh 1.5 times as much as the whole colour histogram in a Euclidean
+distance. Everything is deterministic;
 nothing is learned but a mean and a scale per dimension.
 """
 
@@ -42,6 +47,7 @@ class ShapeColourConfig:
         grey_bins: Value bins of grey pixels.
         min_saturation: Saturation (0..1) below which a pixel counts as grey.
         extent_weight: Weight of the extent block against the colour block.
+        proportion_weight: Weight of the proportions block (0: no such block).
     """
 
     voxel: float = 0.004
@@ -51,6 +57,12 @@ class ShapeColourConfig:
     grey_bins: int = 4
     min_saturation: float = 0.2
     extent_weight: float = 1.5
+    proportion_weight: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.extent_weight < 0 or self.proportion_weight < 0:
+            raise ValueError("shape-colour block weights must be >= 0, got extent "
+                             f"{self.extent_weight} and proportions {self.proportion_weight}")
 
 
 def object_points(depth: np.ndarray, mask: np.ndarray, K: np.ndarray, erode: int = 1
@@ -94,6 +106,14 @@ def extent(points: np.ndarray) -> np.ndarray:
     return 100.0 * np.sqrt(np.maximum(eig, 0.0))[::-1]
 
 
+def proportions(extents: np.ndarray) -> np.ndarray:
+    """The second and third extent over the first (largest); zeros for a zero extent."""
+    e = np.asarray(extents, dtype=np.float64)
+    if e[0] <= 0:
+        return np.zeros(2)
+    return e[1:3] / e[0]
+
+
 def colour_histogram(rgb: np.ndarray, mask: np.ndarray, hue_bins: int = 16,
                      saturation_bins: int = 2, grey_bins: int = 4,
                      min_saturation: float = 0.2) -> np.ndarray:
@@ -120,11 +140,24 @@ def colour_histogram(rgb: np.ndarray, mask: np.ndarray, hue_bins: int = 16,
 
 def frame_summary(rgb: np.ndarray, depth: np.ndarray, mask: np.ndarray, K: np.ndarray,
                   config: ShapeColourConfig = ShapeColourConfig()) -> np.ndarray:
-    """Unscaled ``[extent (3), colour histogram]`` of one frame."""
+    """Unscaled ``[extent (3), proportions (2, where weighted), colour histogram]`` of one
+    frame."""
     points = voxel_downsample(object_points(depth, mask, K, config.erode), config.voxel)
     colour = colour_histogram(rgb, mask, config.hue_bins, config.saturation_bins,
                               config.grey_bins, config.min_saturation)
-    return np.concatenate([extent(points), colour])
+    size = extent(points)
+    shape = [size, proportions(size)] if config.proportion_weight > 0 else [size]
+    return np.concatenate([*shape, colour])
+
+
+def block_weights(config: ShapeColourConfig) -> np.ndarray:
+    """Each dimension's block weight over ``sqrt(the block's dimension)``: extent (3),
+    proportions (2, where weighted), colour."""
+    n_colour = config.hue_bins * config.saturation_bins + config.grey_bins
+    blocks = [np.full(3, config.extent_weight / np.sqrt(3))]
+    if config.proportion_weight > 0:
+        blocks.append(np.full(2, config.proportion_weight / np.sqrt(2)))
+    return np.concatenate([*blocks, np.full(n_colour, 1.0 / np.sqrt(n_colour))])
 
 
 class ShapeColourFeaturiser(Featuriser):
@@ -138,9 +171,9 @@ class ShapeColourFeaturiser(Featuriser):
 
     def __init__(self, config: ShapeColourConfig = ShapeColourConfig()):
         self.config = config
-        self.dim = 3 + config.hue_bins * config.saturation_bins + config.grey_bins
+        self.dim = len(block_weights(config))
         self.mean: np.ndarray | None = None
-        self.scale: np.ndarray | None = None
+        self.weight: np.ndarray | None = None  # per dimension: block weight / std
         self._fitted: dict[tuple[str, int], np.ndarray] = {}  # summaries read by fit
 
     def summaries(self, frames: Sequence[Frame]) -> np.ndarray:
@@ -162,15 +195,12 @@ class ShapeColourFeaturiser(Featuriser):
                         for f, row in zip(frames, x, strict=True)}
         std = x.std(0)
         std[std < 1e-9] = 1.0
-        n_colour = self.dim - 3
-        block = np.concatenate([np.full(3, self.config.extent_weight / np.sqrt(3)),
-                                np.full(n_colour, 1.0 / np.sqrt(n_colour))])
-        self.mean, self.scale = x.mean(0), std / block
+        self.mean, self.weight = x.mean(0), block_weights(self.config) / std
 
     def featurise_frames(self, frames: Sequence[Frame]) -> np.ndarray:
-        if self.mean is None or self.scale is None:
+        if self.mean is None or self.weight is None:
             raise FeaturiserError("shape-colour featuriser used before fit(sequences)")
-        return ((self.summaries(frames) - self.mean) / self.scale).astype(np.float32)
+        return ((self.summaries(frames) - self.mean) * self.weight).astype(np.float32)
 
     def __call__(self, rgbs, masks) -> np.ndarray:
         raise FeaturiserError("shape-colour needs depth and intrinsics: call "
@@ -180,3 +210,19 @@ class ShapeColourFeaturiser(Featuriser):
 def make_shape_colour(config: FeaturiserConfig) -> Featuriser:
     """Factory (takes no weights; the options of ``config`` do not apply)."""
     return ShapeColourFeaturiser()
+
+
+class ShapeProportionColourFeaturiser(ShapeColourFeaturiser):
+    """``shape-colour`` plus the extent's proportions, weighted 2 (module docstring)."""
+
+    name = "shape-proportion-colour"
+
+    def __init__(self, config: ShapeColourConfig = ShapeColourConfig(proportion_weight=2.0)):
+        if config.proportion_weight <= 0:
+            raise FeaturiserError("shape-proportion-colour needs a positive proportion weight")
+        super().__init__(config)
+
+
+def make_shape_proportion_colour(config: FeaturiserConfig) -> Featuriser:
+    """Factory (takes no weights; the options of ``config`` do not apply)."""
+    return ShapeProportionColourFeaturiser()
