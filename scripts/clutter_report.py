@@ -18,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 import tyro
-from scipy import stats
+
+from cadon_viz.eval.intervals import seed_t_interval
 
 NAMES = {"don-d16": "DON (paper's training)", "don-soft-d16": "DON+Soft (paper's training)",
          "don-clutter-d16": "DON + clutter recipe",
@@ -31,9 +32,9 @@ def spread(values: list[float]) -> dict:
     v = np.asarray(values, dtype=np.float64)
     out = {"mean": float(v.mean()), "std": float(v.std(ddof=1)) if v.size > 1 else 0.0,
            "runs": int(v.size)}
-    if v.size > 1:
-        half = stats.t.ppf(0.975, v.size - 1) * out["std"] / np.sqrt(v.size)
-        out["t95"] = [out["mean"] - half, out["mean"] + half]
+    interval = seed_t_interval(v)
+    if interval is not None:
+        out["t95"] = list(interval)
     return out
 
 

@@ -11,6 +11,7 @@ from cadon_viz.eval.intervals import (
     paired_differences,
     paired_table,
     seed_spread,
+    seed_t_interval,
 )
 from cadon_viz.eval.pairs import evaluation_pairs, same_instance
 
@@ -78,3 +79,10 @@ def test_cluster_bootstrap_resamples_whole_query_keypoints():
     d = paired_differences(copies, copies * 0.5, clusters=clusters)["median"]
     assert d["difference"] == pytest.approx(-0.5 * np.median(copies))
     assert d["low"] <= d["difference"] <= d["high"]
+
+
+def test_seed_t_interval_by_hand():
+    low, high = seed_t_interval([0.1, 0.2, 0.3])
+    half = 4.302652729911275 * 0.1 / np.sqrt(3)  # t(0.975, 2 degrees of freedom)
+    assert low == pytest.approx(0.2 - half) and high == pytest.approx(0.2 + half)
+    assert seed_t_interval([0.5]) is None

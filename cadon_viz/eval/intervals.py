@@ -7,7 +7,8 @@ differences between methods on the same pairs, and the spread over training seed
   bootstrap, ``clusters=query_clusters(pairs)``).
 * :func:`paired_differences`: ``B - A`` on the same pairs, resampled together, so the
   interval holds only the noise of the pair sample, not the difference between two samples.
-* :func:`seed_spread`: mean, standard deviation, minimum and maximum over runs.
+* :func:`seed_spread`: mean, standard deviation, minimum and maximum over runs;
+  :func:`seed_t_interval`: a t-interval of their mean.
 
 :func:`percentile_intervals` and :func:`paired_percentiles` are the two bootstraps under
 them, for any weighted statistics (DON's measures use them with a mean and a median, in
@@ -165,6 +166,17 @@ def seed_spread(values: Sequence[float]) -> dict[str, float]:
     v = np.asarray(values, dtype=np.float64)
     return {"mean": float(v.mean()), "std": float(v.std(ddof=1)) if v.size > 1 else 0.0,
             "min": float(v.min()), "max": float(v.max()), "runs": int(v.size)}
+
+
+def seed_t_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, float] | None:
+    """Student-t interval of the mean over runs (None for fewer than two runs)."""
+    from scipy import stats
+
+    v = np.asarray(values, dtype=np.float64)
+    if v.size < 2:
+        return None
+    half = stats.t.ppf(0.5 + level / 2, v.size - 1) * v.std(ddof=1) / np.sqrt(v.size)
+    return float(v.mean() - half), float(v.mean() + half)
 
 
 def paired_table(errors: Mapping[str, np.ndarray], reference: str, n_boot: int = 2000,

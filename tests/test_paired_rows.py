@@ -1,0 +1,54 @@
+"""scripts/paired_rows.py: the per-seed paired rows and the spread over seeds it prints."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "paired_rows.py"
+LABEL = "new - ref"
+
+
+def write_metrics(folder: Path, multi: tuple[float, float], single: tuple[float, float]) -> None:
+    metrics: dict = {"paired": {}}
+    for kind, (ref, new) in (("multi_object", multi), ("single_object", single)):
+        metrics[kind] = {"ref": {"under_0.05": ref}, "new": {"under_0.05": new}}
+        d = new - ref
+        metrics["paired"][kind] = {LABEL: {"under_0.05": {
+            "difference": d, "low": d - 0.01, "high": d + 0.01}}}
+    folder.mkdir(parents=True)
+    (folder / "metrics.json").write_text(json.dumps(metrics))
+
+
+def run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True)
+
+
+def test_rows_and_spread_over_seeds(tmp_path):
+    write_metrics(tmp_path / "s0", (0.10, 0.14), (0.40, 0.41))
+    write_metrics(tmp_path / "s1", (0.10, 0.12), (0.40, 0.39))
+    write_metrics(tmp_path / "y0", (0.20, 0.19), (0.70, 0.80))
+    out = run("--label", LABEL, "--runs", f"a:0={tmp_path / 's0'}", f"a:1={tmp_path / 's1'}",
+              f"b:0={tmp_path / 'y0'}")
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.strip().splitlines()
+    assert "| a, 0 | 0.100 -> 0.140 | +0.040 [+0.030, +0.050] |" in lines[2]
+    summary = json.loads(lines[-1])["over_seeds"]
+    assert summary["a"]["multi_object"]["mean"] == pytest.approx(0.03)
+    assert summary["a"]["multi_object"]["std"] == pytest.approx(0.01 * 2**0.5)
+    assert "b" not in summary  # one seed: no spread
+    assert any(line.startswith("| a, seeds 0, 1 |") for line in lines)
+
+
+def test_missing_metrics_or_label_name_the_file(tmp_path):
+    out = run("--label", LABEL, "--runs", f"a:0={tmp_path / 'none'}")
+    assert out.returncode != 0 and "none/metrics.json: no metrics.json" in out.stderr
+    write_metrics(tmp_path / "s0", (0.1, 0.2), (0.3, 0.4))
+    out = run("--label", "other - ref", "--runs", f"a:0={tmp_path / 's0'}")
+    assert out.returncode != 0 and "no paired 'other - ref'" in out.stderr
+    out = run("--label", LABEL, "--runs", "a=x")
+    assert out.returncode != 0 and "expected SET:SEED=FOLDER" in out.stderr
