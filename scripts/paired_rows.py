@@ -2,13 +2,16 @@
 
     .venv/bin/python scripts/paired_rows.py --label "don-clutter-softmax-d16 - don-clutter-d16" \
         --runs cans-books:0=results/s10/cb/seed0 cans-books:1=results/s10/cb/seed1 \
-        ycb:0=results/s10/ycb/seed0
+        ycb:0=results/s10/ycb/seed0,results/s10/ycb/landing0
 
 Each run is the ``--out`` folder of one ``cadon-viz eval correspondence`` (one training seed),
-named ``SET:SEED``. Per run and target kind the table shows the two models' fractions within
-0.05 and the paired difference with its 95% bootstrap interval (metrics.json ``paired``);
-per set with two or more seeds the mean +- standard deviation over seeds and a t-interval of
-the mean. The last line printed is JSON.
+named ``SET:SEED``, optionally followed by ``,FOLDER`` of a ``cadon-viz eval landing`` of the
+same models. Per run the table shows the two models' fractions within 0.05 (multi- and
+single-object pairs) and the paired difference with its 95% bootstrap interval (metrics.json
+``paired``), and with a landing folder the same for the clicks on the clicked category, with
+the plain search and with the search above the table (landing.json ``paired`` and its
+``depth_foreground`` split); per set with two or more seeds the mean +- standard deviation
+over seeds and a t-interval of the mean. The last line printed is JSON.
 """
 
 from __future__ import annotations
@@ -22,6 +25,9 @@ import tyro
 from cadon_viz.eval.intervals import seed_spread, seed_t_interval
 
 KINDS = ("multi_object", "single_object")
+CLICKS = ("clicks", "clicks_above_table")
+TITLES = {"multi_object": "multi-object < 0.05", "single_object": "single-object < 0.05",
+          "clicks": "clicks on the category", "clicks_above_table": "the same, above the table"}
 
 
 @dataclass(frozen=True)
@@ -30,20 +36,21 @@ class Args:
 
     Attributes:
         label: The paired label, ``"MODEL - REFERENCE"`` as metrics.json names it.
-        runs: ``SET:SEED=FOLDER`` for every evaluation.
+        runs: ``SET:SEED=FOLDER[,LANDING]`` for every evaluation.
     """
 
     label: str
     runs: tuple[str, ...]
 
 
-def parse_run(text: str) -> tuple[str, int, Path]:
-    """``SET:SEED=FOLDER`` -> (set, seed, folder)."""
-    name, sep, folder = text.partition("=")
+def parse_run(text: str) -> tuple[str, int, Path, Path | None]:
+    """``SET:SEED=FOLDER[,LANDING]`` -> (set, seed, folder, landing folder or None)."""
+    name, sep, folders = text.partition("=")
     set_name, colon, seed = name.partition(":")
-    if not sep or not colon or not seed.isdigit():
-        raise SystemExit(f"ERROR bad run {text!r}: expected SET:SEED=FOLDER")
-    return set_name, int(seed), Path(folder)
+    folder, _, landing = folders.partition(",")
+    if not sep or not colon or not seed.isdigit() or not folder:
+        raise SystemExit(f"ERROR bad run {text!r}: expected SET:SEED=FOLDER[,LANDING]")
+    return set_name, int(seed), Path(folder), Path(landing) if landing else None
 
 
 def run_row(metrics: dict, label: str, kind: str) -> dict | None:
@@ -58,36 +65,56 @@ def run_row(metrics: dict, label: str, kind: str) -> dict | None:
             "difference": d["difference"], "low": d["low"], "high": d["high"]}
 
 
+def landing_row(landing: dict, label: str, kind: str) -> dict | None:
+    """The clicks on the clicked category of the two models and their paired difference."""
+    table = landing if kind == "clicks" else landing.get("splits", {}).get("depth_foreground", {})
+    paired = table.get("paired", {}).get(label)
+    if paired is None:
+        return None
+    model, reference = label.split(" - ")
+    return {"reference": table["models"][reference]["category"],
+            "model": table["models"][model]["category"], **paired}
+
+
+def read_json(path: Path, command: str) -> dict:
+    if not path.is_file():
+        raise SystemExit(f"ERROR {path}: no {path.name} (run cadon-viz eval {command} --out "
+                         f"{path.parent} first)")
+    return json.loads(path.read_text())
+
+
 def main(args: Args) -> None:
     rows: dict = {}
     for text in args.runs:
-        set_name, seed, folder = parse_run(text)
-        path = folder / "metrics.json"
-        if not path.is_file():
-            raise SystemExit(f"ERROR {path}: no metrics.json (run cadon-viz eval "
-                             f"correspondence --out {folder} first)")
-        metrics = json.loads(path.read_text())
-        for kind in KINDS:
-            row = run_row(metrics, args.label, kind)
-            if row is None:
-                raise SystemExit(f"ERROR {path}: no paired {args.label!r} for {kind}")
-            rows.setdefault(set_name, {}).setdefault(seed, {})[kind] = row
+        set_name, seed, folder, landing_folder = parse_run(text)
+        sources = [(folder / "metrics.json", "correspondence", KINDS, run_row)]
+        if landing_folder is not None:
+            sources.append((landing_folder / "landing.json", "landing", CLICKS, landing_row))
+        for path, command, kinds, read_row in sources:
+            data = read_json(path, command)
+            for kind in kinds:
+                row = read_row(data, args.label, kind)
+                if row is None:
+                    raise SystemExit(f"ERROR {path}: no paired {args.label!r} for {kind}")
+                rows.setdefault(set_name, {}).setdefault(seed, {})[kind] = row
+    kinds_shown = [k for k in (*KINDS, *CLICKS)
+                   if all(k in r for seeds in rows.values() for r in seeds.values())]
     model, reference = args.label.split(" - ")
-    print(f"| set, seed | multi-object < 0.05, {reference} -> {model} | paired | "
-          f"single-object < 0.05 | paired |")
-    print("|---|---|---|---|---|")
+    print(f"| set, seed ({reference} -> {model}) | "
+          + " | ".join(f"{TITLES[k]} | paired" for k in kinds_shown) + " |")
+    print("|---|" + "---|---|" * len(kinds_shown))
     summary: dict = {}
     for set_name, by_seed in rows.items():
         for seed, kinds in sorted(by_seed.items()):
             cells = []
-            for kind in KINDS:
+            for kind in kinds_shown:
                 r = kinds[kind]
                 cells += [f"{r['reference']:.3f} -> {r['model']:.3f}",
                           f"{r['difference']:+.3f} [{r['low']:+.3f}, {r['high']:+.3f}]"]
             print(f"| {set_name}, {seed} | " + " | ".join(cells) + " |")
         if len(by_seed) > 1:
             cells = []
-            for kind in KINDS:
+            for kind in kinds_shown:
                 values = [k[kind]["difference"] for k in by_seed.values()]
                 spread = seed_spread(values)
                 low, high = seed_t_interval(values)

@@ -24,6 +24,17 @@ def write_metrics(folder: Path, multi: tuple[float, float], single: tuple[float,
     (folder / "metrics.json").write_text(json.dumps(metrics))
 
 
+def write_landing(folder: Path, plain: tuple[float, float], above: tuple[float, float]) -> None:
+    def table(ref: float, new: float) -> dict:
+        d = new - ref
+        return {"models": {"ref": {"category": ref}, "new": {"category": new}},
+                "paired": {LABEL: {"difference": d, "low": d - 0.02, "high": d + 0.02}}}
+
+    folder.mkdir(parents=True)
+    landing = {**table(*plain), "splits": {"depth_foreground": table(*above)}}
+    (folder / "landing.json").write_text(json.dumps(landing))
+
+
 def run(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True)
 
@@ -44,6 +55,22 @@ def test_rows_and_spread_over_seeds(tmp_path):
     assert any(line.startswith("| a, seeds 0, 1 |") for line in lines)
 
 
+def test_landing_columns_only_where_every_run_has_them(tmp_path):
+    write_metrics(tmp_path / "s0", (0.10, 0.14), (0.40, 0.41))
+    write_landing(tmp_path / "l0", (0.40, 0.45), (0.50, 0.60))
+    out = run("--label", LABEL, "--runs", f"a:0={tmp_path / 's0'},{tmp_path / 'l0'}")
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.strip().splitlines()
+    assert "clicks on the category" in lines[0] and "above the table" in lines[0]
+    assert "| 0.400 -> 0.450 | +0.050 [+0.030, +0.070] | 0.500 -> 0.600 | +0.100" in lines[2]
+    write_metrics(tmp_path / "s1", (0.10, 0.12), (0.40, 0.39))
+    out = run("--label", LABEL, "--runs", f"a:0={tmp_path / 's0'},{tmp_path / 'l0'}",
+              f"a:1={tmp_path / 's1'}")
+    assert out.returncode == 0 and "clicks" not in out.stdout.splitlines()[0]
+    out = run("--label", LABEL, "--runs", f"a:0={tmp_path / 's0'},{tmp_path / 'none'}")
+    assert out.returncode != 0 and "none/landing.json: no landing.json" in out.stderr
+
+
 def test_missing_metrics_or_label_name_the_file(tmp_path):
     out = run("--label", LABEL, "--runs", f"a:0={tmp_path / 'none'}")
     assert out.returncode != 0 and "none/metrics.json: no metrics.json" in out.stderr
@@ -51,4 +78,4 @@ def test_missing_metrics_or_label_name_the_file(tmp_path):
     out = run("--label", "other - ref", "--runs", f"a:0={tmp_path / 's0'}")
     assert out.returncode != 0 and "no paired 'other - ref'" in out.stderr
     out = run("--label", LABEL, "--runs", "a=x")
-    assert out.returncode != 0 and "expected SET:SEED=FOLDER" in out.stderr
+    assert out.returncode != 0 and "expected SET:SEED=FOLDER[,LANDING]" in out.stderr
