@@ -57,10 +57,11 @@ def shoot_above_table(page, match, args) -> None:
     print("with Search above the table:")
     print_landing(args.data, match.source, match.targets, match.last_results)
     page.screenshot(path=str(args.out / "quickstart_match_above_table.png"))
+    shown = match.clicks
     match.above_table_checkbox.value = False
-    if match.clicks == before + 1:
-        match.click(match.last_pixel)
     time.sleep(1.0)
+    if match.clicks == shown:  # as above: the plain search's matches again for what follows
+        match.click(match.last_pixel)
 
 
 def shoot_descriptor_views(page, session, out: Path) -> None:
