@@ -16,10 +16,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
 import tyro
 
-from cadon_viz.eval.intervals import seed_t_interval
+from cadon_viz.eval.intervals import seed_spread, seed_t_interval
 
 NAMES = {"don-d16": "DON (paper's training)", "don-soft-d16": "DON+Soft (paper's training)",
          "don-clutter-d16": "DON + clutter recipe",
@@ -28,11 +27,9 @@ PAIRED = ("don-soft-clutter-d16 - don-clutter-d16", "don-d16 - don-clutter-d16")
 
 
 def spread(values: list[float]) -> dict:
-    """Mean, standard deviation over seeds and a 95 % t-interval of the mean."""
-    v = np.asarray(values, dtype=np.float64)
-    out = {"mean": float(v.mean()), "std": float(v.std(ddof=1)) if v.size > 1 else 0.0,
-           "runs": int(v.size)}
-    interval = seed_t_interval(v)
+    """Mean, standard deviation, min and max over seeds and a 95 % t-interval of the mean."""
+    out: dict = seed_spread(values)
+    interval = seed_t_interval(values)
     if interval is not None:
         out["t95"] = list(interval)
     return out
