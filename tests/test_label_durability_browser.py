@@ -8,6 +8,7 @@ saves again, and `cadon-label export` holds every label the page acknowledged.
 
 from __future__ import annotations
 
+import re
 import time
 from pathlib import Path
 
@@ -27,20 +28,27 @@ SCHEMA = Path(__file__).resolve().parents[1] / "labelling" / "schemas" / "shippe
 IMAGE, CAN = "clutter_000 / 000000", "#2 can (can_02)"  # the tiny preset's clutter_000
 NAMES = ("top_rim_front", "top_rim_back", "lid_center", "bottom_rim_front", "bottom_center",
          "label_front", "label_back", "label_left")
-NOT_SAVED = "NOT saved"
+NOT_SAVED = re.compile(r"NOT saved \(click \d+\)")  # the page's refusal, naming its click
 
+
+def _refusal(text: str) -> str | None:
+    """The last "NOT saved (click N)" of the page's text, or None."""
+    found = NOT_SAVED.findall(text)
+    return found[-1] if found else None
 
 
 def _attempt(d: LabelDriver, u: float, v: float, timeout: float = 60.0) -> int | None:
-    """Clicks pixel ``(u, v)`` (the status shows a "Saved" before); returns the serial of
-    the "Saved" that follows, or None when the page says the save failed."""
-    before = d.saved_serial()
+    """Clicks pixel ``(u, v)``; returns the serial of the "Saved" that follows, or None when
+    the page refuses this click (a refusal names its click, so an earlier one still on the
+    page is not taken for this click's answer)."""
+    before, refused_before = d.saved_serial(), _refusal(d.text())
     d.click_pixel(u, v)
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if d.saved_serial() > before:
             return d.saved_serial()
-        if NOT_SAVED in d.text():
+        refused = _refusal(d.text())
+        if refused is not None and refused != refused_before:
             return None
         time.sleep(0.05)
     raise TimeoutError(f"neither saved nor refused: {d.text()[-400:]}")

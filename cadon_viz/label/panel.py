@@ -251,8 +251,8 @@ class LabelPanel(Panel):
             label = Label(self.category(), u, v, visibility, self._annotator())
             try:
                 self.labels.store.apply(key, label, self.client_key)
-            except (OSError, DatasetError) as e:
-                self.status_md.content = f"**NOT saved**: {e}"
+            except (OSError, DatasetError) as e:  # names the click, so a retry's answer shows
+                self.status_md.content = f"**NOT saved** (click {self.clicks}): {e}"
                 return
             if before is None:  # go on with the object's next keypoint to do
                 done = {k.name for k in image_labels(self.labels.store.labels(), self.image)
