@@ -21,11 +21,12 @@ def _methods(models: tuple[Path, ...], daisy: bool) -> dict:
     from cadon_viz.eval.daisy import Daisy
     from cadon_viz.model.checkpoint import model_name
     from cadon_viz.model.infer import DescriptorModel
+    from cadon_viz.model.scale import at_training_size
 
     methods: dict = {}
-    for path in models:
+    for path in models:  # each described at the size it was trained at (model.scale)
         model = DescriptorModel.load(path)
-        methods[model_name(path, model.meta)] = model
+        methods[model_name(path, model.meta)] = at_training_size(model)
     if daisy:
         methods["DAISY"] = Daisy()
     return methods

@@ -1,0 +1,75 @@
+"""Describing images at the size a model was trained at.
+
+A model trained with ``--height``/``--width`` smaller or larger than the dataset's frames saw
+its objects at that scale; describing full-size frames would show it objects at another. The
+evaluations therefore describe each frame resized to the training size and bring the
+descriptors back to the frame's pixels (bilinear), so that every model's best match is found
+on the same pixel grid and its error measured the same way.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+
+class Describer(Protocol):
+    """Anything that maps ``uint8 (B, H, W, 3)`` images to ``(B, D, H, W)`` descriptors."""
+
+    def describe(self, images: np.ndarray) -> torch.Tensor: ...
+
+
+def training_size(meta: dict[str, Any]) -> tuple[int, int] | None:
+    """``(height, width)`` a checkpoint's JSON says it was trained at, or None (the frames' own)."""
+    train = meta.get("train") or {}
+    height, width = train.get("height"), train.get("width")
+    if height is None or width is None:
+        return None
+    return int(height), int(width)
+
+
+def resize_images(images: np.ndarray, height: int, width: int) -> torch.Tensor:
+    """``uint8 (B, H, W, 3)`` -> ``float (B, 3, height, width)`` in [0, 1], antialiased."""
+    x = torch.as_tensor(np.array(images)).permute(0, 3, 1, 2).float() / 255.0
+    return F.interpolate(x, size=(height, width), mode="bilinear", antialias=True,
+                         align_corners=False)
+
+
+def resize_descriptors(descriptors: torch.Tensor, height: int, width: int) -> torch.Tensor:
+    """``(B, D, h, w)`` -> ``float (B, D, height, width)`` by bilinear interpolation."""
+    return F.interpolate(descriptors.float(), size=(height, width), mode="bilinear",
+                         align_corners=False)
+
+
+@dataclass(frozen=True)
+class AtTrainingSize:
+    """A describer that runs ``model`` at ``(height, width)`` and answers at the image's size.
+
+    Attributes:
+        model: The describer (a :class:`cadon_viz.model.infer.DescriptorModel`).
+        height: Training height in pixels.
+        width: Training width in pixels.
+    """
+
+    model: Describer
+    height: int
+    width: int
+
+    def describe(self, images: np.ndarray) -> torch.Tensor:
+        images = images[None] if images.ndim == 3 else images
+        h, w = images.shape[1:3]
+        if (h, w) == (self.height, self.width):
+            return self.model.describe(images)
+        small = self.model.describe(resize_images(images, self.height, self.width))
+        return resize_descriptors(small, h, w)
+
+
+def at_training_size(model: Any) -> Describer:
+    """``model`` itself when it was trained at the frames' size, else it wrapped in
+    :class:`AtTrainingSize`."""
+    size = training_size(getattr(model, "meta", {}) or {})
+    return model if size is None else AtTrainingSize(model, *size)

@@ -1,0 +1,70 @@
+"""Describing at the training size (cadon_viz.model.scale)."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from cadon_viz.model.query import best_match
+from cadon_viz.model.scale import AtTrainingSize, at_training_size, training_size
+
+
+class Pixels:
+    """Descriptors = the image's own colours; records the sizes it was asked to describe."""
+
+    def __init__(self, meta: dict | None = None):
+        self.meta = meta or {}
+        self.sizes: list[tuple[int, int]] = []
+
+    def describe(self, images) -> torch.Tensor:
+        x = torch.as_tensor(np.array(images) if isinstance(images, np.ndarray) else images)
+        if x.dtype == torch.uint8:
+            x = x.permute(0, 3, 1, 2).float() / 255.0
+        self.sizes.append(tuple(x.shape[-2:]))
+        return x
+
+
+def ramp(height: int, width: int) -> np.ndarray:
+    """``uint8 (1, H, W, 3)``: red grows with u, green with v (each pixel its own colour)."""
+    v, u = np.mgrid[0:height, 0:width]
+    rgb = np.stack([u / (width - 1), v / (height - 1), np.zeros_like(u, float)], axis=-1)
+    return np.round(rgb * 255).astype(np.uint8)[None]
+
+
+def test_training_size_is_read_from_the_checkpoint_json():
+    assert training_size({"train": {"height": 120, "width": 160}}) == (120, 160)
+    assert training_size({"train": {"height": None, "width": None}}) is None
+    assert training_size({}) is None
+
+
+def test_a_model_trained_at_the_frames_size_is_used_as_it_is():
+    model = Pixels({"train": {"height": None, "width": None}})
+    assert at_training_size(model) is model
+
+
+def test_frames_are_described_at_the_training_size_and_answered_at_their_own():
+    model = Pixels({"train": {"height": 60, "width": 80}})
+    describer = at_training_size(model)
+    assert isinstance(describer, AtTrainingSize)
+    out = describer.describe(ramp(240, 320))
+    assert model.sizes == [(60, 80)]
+    assert out.shape == (1, 3, 240, 320) and out.dtype == torch.float32
+
+
+def test_a_frame_of_the_training_size_is_not_resized():
+    model = Pixels()
+    out = AtTrainingSize(model, 60, 80).describe(ramp(60, 80))
+    assert model.sizes == [(60, 80)]
+    assert torch.equal(out, torch.as_tensor(ramp(60, 80)).permute(0, 3, 1, 2).float() / 255)
+
+
+def test_the_best_match_through_the_smaller_size_stays_on_the_queried_pixel():
+    """Resizing down and back keeps the pixel grid: a query's own colour is found within a
+    pixel of where it was taken (at an eighth of the size, the other corner convention would
+    move it by two to three pixels)."""
+    full = ramp(240, 320)
+    exact = Pixels().describe(full)[0]
+    through = AtTrainingSize(Pixels(), 30, 40).describe(full)[0]
+    for u, v in [(40, 30), (161, 119), (270, 200)]:
+        (mu, mv), _ = best_match(exact[:, v, u], through)
+        assert abs(mu - u) <= 1.5 and abs(mv - v) <= 1.5, (u, v, mu, mv)
