@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+import cv2
 import numpy as np
 import torch
 import torch.nn.functional as F
@@ -32,11 +33,11 @@ def training_size(meta: dict[str, Any]) -> tuple[int, int] | None:
     return int(height), int(width)
 
 
-def resize_images(images: np.ndarray, height: int, width: int) -> torch.Tensor:
-    """``uint8 (B, H, W, 3)`` -> ``float (B, 3, height, width)`` in [0, 1], antialiased."""
-    x = torch.as_tensor(np.array(images)).permute(0, 3, 1, 2).float() / 255.0
-    return F.interpolate(x, size=(height, width), mode="bilinear", antialias=True,
-                         align_corners=False)
+def resize_images(images: np.ndarray, height: int, width: int) -> np.ndarray:
+    """``uint8 (B, H, W, 3)`` -> ``uint8 (B, height, width, 3)``, resized as training resizes
+    its frames (:func:`cadon_viz.train.frames.load_frame`: OpenCV's area interpolation)."""
+    return np.stack([cv2.resize(np.asarray(image), (width, height), interpolation=cv2.INTER_AREA)
+                     for image in images])
 
 
 def resize_descriptors(descriptors: torch.Tensor, height: int, width: int) -> torch.Tensor:
