@@ -6,7 +6,13 @@ import numpy as np
 import torch
 
 from cadon_viz.model.query import best_match
-from cadon_viz.model.scale import AtTrainingSize, at_training_size, training_size
+from cadon_viz.model.scale import (
+    AtTrainingSize,
+    at_training_size,
+    resize_descriptors,
+    resize_images,
+    training_size,
+)
 
 
 class Pixels:
@@ -68,3 +74,28 @@ def test_the_best_match_through_the_smaller_size_stays_on_the_queried_pixel():
     for u, v in [(40, 30), (161, 119), (270, 200)]:
         (mu, mv), _ = best_match(exact[:, v, u], through)
         assert abs(mu - u) <= 1.5 and abs(mv - v) <= 1.5, (u, v, mu, mv)
+
+
+def test_the_evaluation_and_the_app_describe_a_checkpoint_at_its_training_size(tmp_path):
+    """A run trained with --height 24 --width 32, loaded by `cadon-viz eval` and by the app,
+    describes a 48x64 frame at 24x32 and answers at 48x64."""
+    from cadon_viz.eval.commands import _methods
+    from cadon_viz.model.checkpoint import save_checkpoint
+    from cadon_viz.model.network import DenseObjectNet, NetworkConfig
+    from cadon_viz.viz.models import load_models
+
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(0)
+        net = DenseObjectNet(NetworkConfig("resnet18", descriptor_dim=3, imagenet=False))
+    meta = {"step": 1, "network": {"backbone": "resnet18", "descriptor_dim": 3},
+            "train": {"height": 24, "width": 32}}
+    save_checkpoint(tmp_path / "run" / "model", net.state_dict(), meta)
+    frame = ramp(48, 64)
+    for describer in (*_methods((tmp_path / "run",), daisy=False).values(),
+                      load_models([tmp_path / "run"], device="cpu")[0].model):
+        assert isinstance(describer, AtTrainingSize)
+        assert (describer.height, describer.width) == (24, 32)
+        out = describer.describe(frame)
+        assert out.shape == (1, 3, 48, 64)
+        small = describer.model.describe(resize_images(frame, 24, 32))
+        assert torch.allclose(out, resize_descriptors(small, 48, 64), atol=1e-5)

@@ -92,6 +92,7 @@ def load_models(paths: list[Path], device: str | None = None) -> list[NamedModel
     """
     from cadon_viz.model.checkpoint import resolve_model_path
     from cadon_viz.model.infer import DescriptorModel
+    from cadon_viz.model.scale import at_training_size
 
     out: list[NamedModel] = []
     seen: set[str] = set()
@@ -102,6 +103,7 @@ def load_models(paths: list[Path], device: str | None = None) -> list[NamedModel
         while name in seen:
             name, i = f"{base}-{i}", i + 1
         seen.add(name)
-        out.append(NamedModel(name, model, kernel=float(model.meta.get("kernel", 0.25)),
+        out.append(NamedModel(name, at_training_size(model),
+                              kernel=float(model.meta.get("kernel", 0.25)),
                               path=resolve_model_path(Path(path))))
     return out
