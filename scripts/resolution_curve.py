@@ -85,16 +85,18 @@ def main() -> None:
     sets = {k: json.loads(Path(v).read_text()) for k, v in files.items()}
     fig, axes = plt.subplots(len(sets), 2, figsize=(11, 3.8 * len(sets)), squeeze=False)
     record: dict = {}
+    colours = {name: f"C{i}" for i, name in enumerate(sorted(seconds))}  # one per series
     for row, (set_name, metrics) in enumerate(sets.items()):
         for col, (kind, title) in enumerate(KINDS):
             ax = axes[row][col]
             series = points(metrics, kind, seconds)
             record.setdefault(set_name, {})[kind] = series
-            for name, pts in series.items():
+            for name, pts in sorted(series.items()):
                 x = [p[0] / 60 for p in pts]
                 y = [p[2] for p in pts]
                 err = [[p[2] - p[3] for p in pts], [p[4] - p[2] for p in pts]]
-                ax.errorbar(x, y, yerr=err, marker="o", capsize=3, label=name)
+                ax.errorbar(x, y, yerr=err, marker="o", capsize=3, label=name,
+                            color=colours[name])
             ax.set_title(f"{set_name}, {title}: pairs within 0.05")
             ax.set_xlabel("training wall time (minutes, two runs side by side on 2 cores)")
             ax.grid(alpha=0.3)
