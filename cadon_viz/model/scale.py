@@ -10,18 +10,12 @@ on the same pixel grid and its error measured the same way.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
 
 import cv2
 import numpy as np
 import torch
 import torch.nn.functional as F
-
-
-class Describer(Protocol):
-    """Anything that maps ``uint8 (B, H, W, 3)`` images to ``(B, D, H, W)`` descriptors."""
-
-    def describe(self, images: np.ndarray) -> torch.Tensor: ...
 
 
 def training_size(meta: dict[str, Any]) -> tuple[int, int] | None:
@@ -33,11 +27,16 @@ def training_size(meta: dict[str, Any]) -> tuple[int, int] | None:
     return int(height), int(width)
 
 
+def resize_image(image: np.ndarray, height: int, width: int) -> np.ndarray:
+    """``(H, W[, C])`` -> ``(height, width[, C])`` by OpenCV's area interpolation: how training
+    brings its frames to the training size (:func:`cadon_viz.train.frames.load_frame`) and how
+    :class:`AtTrainingSize` brings a frame to it."""
+    return cv2.resize(np.asarray(image), (width, height), interpolation=cv2.INTER_AREA)
+
+
 def resize_images(images: np.ndarray, height: int, width: int) -> np.ndarray:
-    """``uint8 (B, H, W, 3)`` -> ``uint8 (B, height, width, 3)``, resized as training resizes
-    its frames (:func:`cadon_viz.train.frames.load_frame`: OpenCV's area interpolation)."""
-    return np.stack([cv2.resize(np.asarray(image), (width, height), interpolation=cv2.INTER_AREA)
-                     for image in images])
+    """``uint8 (B, H, W, 3)`` -> ``uint8 (B, height, width, 3)`` (:func:`resize_image`)."""
+    return np.stack([resize_image(image, height, width) for image in images])
 
 
 def resize_descriptors(descriptors: torch.Tensor, height: int, width: int) -> torch.Tensor:
@@ -51,12 +50,13 @@ class AtTrainingSize:
     """A describer that runs ``model`` at ``(height, width)`` and answers at the image's size.
 
     Attributes:
-        model: The describer (a :class:`cadon_viz.model.infer.DescriptorModel`).
+        model: Anything with ``describe(uint8 (B, H, W, 3)) -> (B, D, H, W)`` (a
+            :class:`cadon_viz.model.infer.DescriptorModel`).
         height: Training height in pixels.
         width: Training width in pixels.
     """
 
-    model: Describer
+    model: Any
     height: int
     width: int
 
@@ -69,7 +69,7 @@ class AtTrainingSize:
         return resize_descriptors(small, h, w)
 
 
-def at_training_size(model: Any) -> Describer:
+def at_training_size(model: Any) -> Any:
     """``model`` itself when it was trained at the frames' size, else it wrapped in
     :class:`AtTrainingSize`."""
     size = training_size(getattr(model, "meta", {}) or {})

@@ -10,12 +10,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 import torch
 
 from cadon_viz.data import DatasetError, Frame, Scene
 from cadon_viz.model.correspondences import valid_pair_matrix
+from cadon_viz.model.scale import resize_image
 
 
 @dataclass(frozen=True)
@@ -64,7 +64,7 @@ def load_frame(frame: Frame, height: int | None, width: int | None,
     h, w = height or frame.height, width or frame.width
     K = np.asarray(frame.K, np.float64)
     if (h, w) != (frame.height, frame.width):
-        rgb = cv2.resize(rgb, (w, h), interpolation=cv2.INTER_AREA)
+        rgb = resize_image(rgb, h, w)  # as AtTrainingSize resizes at inference
         depth, mask = _nearest(depth, h, w), _nearest(mask, h, w)
         K = scaled_intrinsics(K, w / frame.width, h / frame.height)
     return FrameTensors(
