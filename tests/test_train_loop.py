@@ -65,6 +65,7 @@ def test_short_training_lowers_loss_and_improves_best_matches(dataset, tmp_path)
     torch.manual_seed(FAST.seed)  # the same initialisation the run starts from
     untrained = DescriptorModel.wrap(DenseObjectNet(FAST.network), "cpu")
     before = best_match_errors(untrained, dataset)
+    started = time.time()
     result = run_training(dataset, tmp_path / "run", "don", FAST, progress=False)
     assert result.final_loss < 0.5 * result.first_loss
     after = best_match_errors(DescriptorModel.load(tmp_path / "run", "cpu"), dataset)
@@ -74,6 +75,7 @@ def test_short_training_lowers_loss_and_improves_best_matches(dataset, tmp_path)
     assert (after < 4).float().mean() > (before < 4).float().mean() + 0.15
     meta = json.loads((tmp_path / "run" / "model.json").read_text())
     assert meta["step"] == 150 and meta["variant"] == "don"
+    assert 0 < meta["metrics"]["train_seconds"] < time.time() - started
 
 
 def _cli(dataset: Path, out: Path, iterations: int, *extra: str) -> list[str]:
@@ -100,6 +102,11 @@ def test_killed_run_resumes_from_its_last_checkpoint(dataset, tmp_path):
     assert first.exists(), proc.stdout.read().decode()[-2000:]
     assert not (out / "model.json").exists()  # it really died mid-run
     steps = sorted(int(p.stem[5:]) for p in (out / "checkpoints").glob("step_*.json"))
+    last = out / "checkpoints" / f"step_{steps[-1]:06d}.json"
+    record = json.loads(last.read_text())
+    assert record["metrics"]["train_seconds"] > 0
+    record["metrics"]["train_seconds"] = 1000.0  # the resumed run adds its own seconds to it
+    last.write_text(json.dumps(record))
     done = subprocess.run(_cli(dataset, out, steps[-1] + 4, "--rerun", str(out / "log.rrd")),
                           cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stdout + done.stderr
@@ -107,6 +114,7 @@ def test_killed_run_resumes_from_its_last_checkpoint(dataset, tmp_path):
     assert f"trained steps {steps[-1]}..{steps[-1] + 4}" in done.stdout
     meta = json.loads((out / "model.json").read_text())
     assert meta["step"] == steps[-1] + 4
+    assert 1000.0 < meta["metrics"]["train_seconds"] < 1000.0 + 300
     assert (out / "log.rrd").stat().st_size > 0
     again = subprocess.run(_cli(dataset, out, steps[-1] + 4), cwd=REPO, env=env,
                            capture_output=True, text=True, timeout=300)

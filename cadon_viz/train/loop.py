@@ -194,10 +194,12 @@ def _meta(config: TrainConfig, variant: str, dataset: Path, fingerprint: str, st
 
 
 def _resume(run_dir: Path, network, optimizer, schedule, config: TrainConfig,
-            variant: str, fingerprint: str) -> int:
+            variant: str, fingerprint: str) -> tuple[int, float | None]:
+    """The step to go on from and the training seconds already spent (0, 0.0 for a new run;
+    ``None`` for a checkpoint written before the seconds were recorded)."""
     stem = latest_checkpoint(run_dir)
     if stem is None:
-        return 0
+        return 0, 0.0
     weights, meta, opt_state = load_checkpoint(stem, with_optimizer=True)
     saved = dict(meta.get("train", {}))
     saved.setdefault("network", meta.get("network", {}))  # an older run's record
@@ -215,7 +217,8 @@ def _resume(run_dir: Path, network, optimizer, schedule, config: TrainConfig,
     optimizer.load_state_dict(opt_state)
     schedule.load_state_dict(meta["scheduler"])
     log.info("resumed from %s (step %d)", stem, meta["step"])
-    return int(meta["step"])
+    seconds = meta.get("metrics", {}).get("train_seconds")
+    return int(meta["step"]), None if seconds is None else float(seconds)
 
 
 def _any_match(batch: Batch, info: distributed.DistInfo) -> bool:
@@ -286,7 +289,8 @@ def run_training(
         torch.manual_seed(config.seed)  # identical initialisation on every rank
         network = DenseObjectNet(config.network).to(info.device)
         optimizer, schedule = make_optimizer(network, config)
-        start = _resume(out, network, optimizer, schedule, config, variant, fingerprint)
+        start, seconds_before = _resume(out, network, optimizer, schedule, config, variant,
+                                        fingerprint)
         if info.is_main:  # what a killed checkpoint write left
             for folder in (out, checkpoint_dir(out)):
                 remove_stale_temporaries(folder, before=started)
@@ -304,6 +308,15 @@ def run_training(
         model.train()
         matched = False  # whether any of this invocation's steps found a match
         watch = min(ZERO_MATCH_STEPS, config.iterations - start)
+        loop_started = time.perf_counter()
+
+        def metrics() -> dict[str, float | None]:
+            """The loss and the wall seconds of the steps so far over every invocation (what
+            an equal-wall-time comparison reads; None after a resume from an older run)."""
+            spent = None if seconds_before is None else (
+                seconds_before + time.perf_counter() - loop_started)
+            return {"loss": final_loss, "train_seconds": spent}
+
         for step in range(start, config.iterations):
             batch = sampler.sample(step, step_random(config.seed, step, info.rank, info.device))
             try:
@@ -337,7 +350,7 @@ def run_training(
                 save_checkpoint(
                     step_stem(out, done), network.state_dict(),
                     _meta(config, variant, dataset, fingerprint, done,
-                          scheduler=schedule.state_dict(), metrics={"loss": final_loss}),
+                          scheduler=schedule.state_dict(), metrics=metrics()),
                     optimizer.state_dict(),
                 )
                 prune_checkpoints(out, config.keep_checkpoints)
@@ -347,8 +360,7 @@ def run_training(
         if info.is_main:
             save_checkpoint(
                 out / "model", network.state_dict(),
-                _meta(config, variant, dataset, fingerprint, final,
-                      metrics={"loss": final_loss}),
+                _meta(config, variant, dataset, fingerprint, final, metrics=metrics()),
             )
         logger.close()
         distributed.barrier(info)
