@@ -73,13 +73,22 @@ def test_full_model_uses_the_projection_of_the_graph(tinted, monkeypatch):
     calls = []
 
     def constant_projection(features, sequence, seed, steps=500, graph_config=None):
-        calls.append((features.shape, len(np.unique(sequence))))
+        calls.append((features.shape, len(np.unique(sequence)), graph_config))
         return lambda x: np.zeros((len(x), 2), np.float32) + np.arange(len(x))[:, None] % 2
 
     monkeypatch.setattr(classify, "full_model_projection", constant_projection)
     results = classify_table(tinted, {"raw": make_featuriser("raw")}, n_train=16, n_test=16)
     assert calls and calls[0][1] == 4  # one graph node per training sequence
+    assert calls[0][2].n_global == 300 and calls[0][2].seed == 0  # the paper's N_g
     assert results["raw (full model)"]["category"]["accuracy"] < 1.0
+    again = classify_table(tinted, {"raw": make_featuriser("raw")}, n_train=16, n_test=16,
+                           seed=3, n_global=7)
+    assert calls[-1][2].n_global == 7 and calls[-1][2].seed == 3
+    assert again["raw (full model)"]["n_global"] == 7 and "n_global" not in again["raw"]
+    assert "frames, N_g = 7." in markdown_table(again)
+    with pytest.raises(ValueError, match="n_global"):
+        classify_table(tinted, {"raw": make_featuriser("raw")}, n_train=16, n_test=16,
+                       n_global=0)
 
 
 def test_tsne_sample_embed_and_plot(tinted, tmp_path):

@@ -120,6 +120,7 @@ def classify_table(
     seed: int = 0,
     full_model: bool = True,
     progress=None,
+    n_global: int = 300,
 ) -> dict[str, dict[str, dict[str, float]]]:
     """``{row: {"category" | "instance": {accuracy, nmi, ari, k}, "sizes", "model", "input"}}``.
 
@@ -134,7 +135,11 @@ def classify_table(
         seed: Seed of the samples, the graph, the projection net and K-means.
         full_model: Also score the full model.
         progress: Optional ``progress(name)`` called after each featuriser's rows.
+        n_global: N_g of the full model's graph (global clusters over the graph's frames).
     """
+    from cadon_viz.graph.config import GraphConfig
+
+    graph_config = GraphConfig(seed=seed, n_global=n_global)  # a bad value fails here
     split = held_out_split(dataset)
     train = sample_frames(split.train, n_train, seed)
     test = sample_frames(split.test, n_test, seed + 1)
@@ -156,11 +161,13 @@ def classify_table(
         test_x = _features(featuriser, [f for _, f in test])
         inputs = [("features", name, train_x, test_x)]
         if full_model:
-            project = full_model_projection(all_x, sequence, seed)
+            project = full_model_projection(all_x, sequence, seed, graph_config=graph_config)
             inputs.insert(0, ("full", f"{name} (full model)", project(train_x),
                               project(test_x)))
         for model, row_name, tx, sx in inputs:
             row: dict = {"model": model, "input": name, "sizes": sizes}
+            if model == "full":
+                row["n_global"] = n_global
             for level, (ty, sy) in truth.items():
                 row[level] = {**score(tx, ty, sx, sy, len(names[level]), seed),
                               "k": len(names[level])}
@@ -193,6 +200,8 @@ def markdown_table(results: dict[str, dict[str, dict[str, float]]]) -> str:
     lines.append(f"{sizes['train_images']} training images, {sizes['test_images']} test images "
                  "from held-out sequences of known instances.")
     if "graph_frames" in sizes:
+        full = [r for r in results.values() if r.get("model") == "full"]
+        n_global = f", N_g = {full[0]['n_global']}" if full and "n_global" in full[0] else ""
         lines.append(f"The full model's graph: {sizes['graph_sequences']} training sequences, "
-                     f"{sizes['graph_frames']} frames.")
+                     f"{sizes['graph_frames']} frames{n_global}.")
     return "\n".join(lines) + "\n"

@@ -172,6 +172,7 @@ def classify(
     no_full_model: bool = False,
     out: Path = Path("results/classify"),
     seed: int = 0,
+    n_global: int = 300,
 ) -> int:
     """The input-type table: class discovery accuracy (Hungarian), NMI and ARI per input.
 
@@ -191,6 +192,8 @@ def classify(
         no_full_model: Only the K-means-on-features rows.
         out: Folder for table.md and metrics.json.
         seed: Seed of the image samples, the graph, the projection net and K-means.
+        n_global: N_g of the full model's similarity graph (the paper's 300; capped by the
+            number of the graph's frames).
     """
     import json
 
@@ -217,6 +220,7 @@ def classify(
             results = classify_table(
                 ds, built, n_train, n_test, seed, full_model=not no_full_model,
                 progress=lambda name: (bar.set_postfix_str(name), bar.update(1)),
+                n_global=n_global,
             )
     except (DatasetError, FeaturiserError, ValueError) as e:
         print(f"ERROR {e}")
