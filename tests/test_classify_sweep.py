@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cadon_viz.testing import write_sphere_scene
+from cadon_viz.testing import write_tinted_instances
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "classify_sweep.py"
 spec = importlib.util.spec_from_file_location("classify_sweep", SCRIPT)
@@ -42,13 +42,7 @@ def test_summary_counts_the_seeds_at_target():
 
 
 def test_a_small_sweep_runs_and_writes_every_seed(tmp_path):
-    root = tmp_path / "data"
-    tints = {"red_0": ((1.0, 0.2, 0.2), "red"), "red_1": ((0.8, 0.3, 0.1), "red"),
-             "blue_0": ((0.2, 0.2, 1.0), "blue"), "blue_1": ((0.1, 0.5, 0.9), "blue")}
-    for name, (tint, cat) in tints.items():
-        for seq in range(2):
-            write_sphere_scene(root / f"{name}_seq{seq}", n_frames=4, width=48, height=36,
-                               tint=tint, object_name=name, category=cat)
+    root = write_tinted_instances(tmp_path / "data")
     out = subprocess.run(
         [sys.executable, str(SCRIPT), str(root), "--n-global", "8", "2", "--seeds", "0", "1",
          "--featurisers", "raw", "--out", str(tmp_path / "sweep.json")],

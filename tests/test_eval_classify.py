@@ -8,7 +8,7 @@ from cadon_viz.eval.classify import classify_table, held_out_split, markdown_tab
 from cadon_viz.eval.classify import score as classify_score
 from cadon_viz.graph.classes import hungarian_mapping
 from cadon_viz.graph.features import make_featuriser
-from cadon_viz.testing import write_sphere_scene
+from cadon_viz.testing import write_tinted_instances
 
 
 def test_mapping_recovers_a_permutation():
@@ -32,14 +32,7 @@ def test_score_on_planted_blobs_with_permuted_labels():
 
 @pytest.fixture(scope="module")
 def tinted(tmp_path_factory):
-    root = tmp_path_factory.mktemp("classify")
-    tints = {"red_0": ((1.0, 0.2, 0.2), "red"), "red_1": ((0.8, 0.3, 0.1), "red"),
-             "blue_0": ((0.2, 0.2, 1.0), "blue"), "blue_1": ((0.1, 0.5, 0.9), "blue")}
-    for name, (tint, cat) in tints.items():
-        for seq in range(2):
-            write_sphere_scene(root / f"{name}_seq{seq}", n_frames=4, width=48, height=36,
-                               tint=tint, object_name=name, category=cat)
-    return Dataset.open(root)
+    return Dataset.open(write_tinted_instances(tmp_path_factory.mktemp("classify")))
 
 
 def test_held_out_split_keeps_instances_known(tinted):

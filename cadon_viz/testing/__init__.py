@@ -34,7 +34,11 @@ from cadon_viz.testing.browser import (
 )
 from cadon_viz.testing.datasets import make_dataset, make_graph
 from cadon_viz.testing.label_driver import LabelDriver, Server, cadon_label
-from cadon_viz.testing.spheres import write_sphere_scene, write_two_category_spheres
+from cadon_viz.testing.spheres import (
+    write_sphere_scene,
+    write_tinted_instances,
+    write_two_category_spheres,
+)
 from cadon_viz.testing.textured import write_textured_dataset, write_textured_scene
 
 __all__ = [
@@ -57,6 +61,7 @@ __all__ = [
     "wait_text",
     "world_to_canvas",
     "write_sphere_scene",
+    "write_tinted_instances",
     "write_textured_dataset",
     "write_textured_scene",
     "write_two_category_spheres",

@@ -82,3 +82,15 @@ def write_two_category_spheres(root: Path) -> Path:
         write_sphere_scene(root / name, n_frames=4, width=48, height=36, tint=tint,
                            object_name=name, category=cat, floor_z=-0.1)
     return root
+
+
+def write_tinted_instances(root: Path, sequences: int = 2) -> Path:
+    """Four instances (two red, two blue: categories red and blue), ``sequences`` 48x36
+    sequences of 4 frames each, named ``INSTANCE_seqN`` (classification holds the last out)."""
+    tints = {"red_0": ((1.0, 0.2, 0.2), "red"), "red_1": ((0.8, 0.3, 0.1), "red"),
+             "blue_0": ((0.2, 0.2, 1.0), "blue"), "blue_1": ((0.1, 0.5, 0.9), "blue")}
+    for name, (tint, category) in tints.items():
+        for seq in range(sequences):
+            write_sphere_scene(root / f"{name}_seq{seq}", n_frames=4, width=48, height=36,
+                               tint=tint, object_name=name, category=category)
+    return root
