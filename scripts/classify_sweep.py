@@ -39,16 +39,16 @@ def edge_shares(weights: np.ndarray, objects: Sequence[str],
 
 
 def summarise(accuracies: Sequence[float], target: float) -> dict[str, float]:
-    """Mean, spread, minimum and how many seeds reach ``target``."""
+    """:func:`cadon_viz.eval.intervals.seed_spread` and how many seeds reach ``target``."""
+    from cadon_viz.eval.intervals import seed_spread
+
     a = np.asarray(accuracies, dtype=np.float64)
-    return {"seeds": int(a.size), "mean": float(a.mean()), "sd": float(a.std(ddof=1))
-            if a.size > 1 else 0.0, "min": float(a.min()), "max": float(a.max()),
-            "at_target": int((a >= target - 1e-9).sum())}
+    return {**seed_spread(a), "at_target": int((a >= target - 1e-9).sum())}
 
 
 def _row(name: str, n_global: int, full: dict, features: dict, edges: dict) -> str:
-    return (f"| {name} | {n_global} | {full['mean']:.3f} +- {full['sd']:.3f} | "
-            f"{full['min']:.3f} | {full['at_target']} of {full['seeds']} | "
+    return (f"| {name} | {n_global} | {full['mean']:.3f} +- {full['std']:.3f} | "
+            f"{full['min']:.3f} | {full['at_target']} of {full['runs']} | "
             f"{features['mean']:.3f} | {edges['same_instance']:.2f} | "
             f"{edges['same_category']:.2f} | {edges['other_category']:.2f} |")
 

@@ -37,8 +37,8 @@ def test_edge_shares_split_pairs_by_instance_and_category():
 
 def test_summary_counts_the_seeds_at_target():
     s = sweep.summarise([1.0, 0.833, 0.97, 0.5], target=0.97)
-    assert s["seeds"] == 4 and s["at_target"] == 2 and s["min"] == 0.5
-    assert s["mean"] == pytest.approx(0.82575) and s["sd"] > 0
+    assert s["runs"] == 4 and s["at_target"] == 2 and s["min"] == 0.5
+    assert s["mean"] == pytest.approx(0.82575) and s["std"] > 0
 
 
 def test_a_small_sweep_runs_and_writes_every_seed(tmp_path):

@@ -77,7 +77,7 @@ def test_full_model_uses_the_projection_of_the_graph(tinted, monkeypatch):
     again = classify_table(tinted, {"raw": make_featuriser("raw")}, n_train=16, n_test=16,
                            seed=3, n_global=7)
     assert calls[-1][2].n_global == 7 and calls[-1][2].seed == 3
-    assert again["raw (full model)"]["n_global"] == 7 and "n_global" not in again["raw"]
+    assert again["raw (full model)"]["sizes"]["graph_n_global"] == 7
     assert "frames, N_g = 7." in markdown_table(again)
     with pytest.raises(ValueError, match="n_global"):
         classify_table(tinted, {"raw": make_featuriser("raw")}, n_train=16, n_test=16,

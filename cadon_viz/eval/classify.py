@@ -152,7 +152,8 @@ def classify_table(
     truth = {level: (_labels(train, level, n), _labels(test, level, n))
              for level, n in names.items()}
     sizes = {"train_images": len(train), "test_images": len(test),
-             "graph_frames": len(every), "graph_sequences": len(split.train)}
+             "graph_frames": len(every), "graph_sequences": len(split.train),
+             "graph_n_global": n_global}
     results: dict[str, dict[str, dict[str, float]]] = {}
     for name, featuriser in featurisers.items():
         featuriser.fit([list(s.frames) for s in split.train])  # type: ignore[attr-defined]
@@ -166,8 +167,6 @@ def classify_table(
                               project(test_x)))
         for model, row_name, tx, sx in inputs:
             row: dict = {"model": model, "input": name, "sizes": sizes}
-            if model == "full":
-                row["n_global"] = n_global
             for level, (ty, sy) in truth.items():
                 row[level] = {**score(tx, ty, sx, sy, len(names[level]), seed),
                               "k": len(names[level])}
@@ -200,8 +199,7 @@ def markdown_table(results: dict[str, dict[str, dict[str, float]]]) -> str:
     lines.append(f"{sizes['train_images']} training images, {sizes['test_images']} test images "
                  "from held-out sequences of known instances.")
     if "graph_frames" in sizes:
-        full = [r for r in results.values() if r.get("model") == "full"]
-        n_global = f", N_g = {full[0]['n_global']}" if full and "n_global" in full[0] else ""
+        n_global = f", N_g = {sizes['graph_n_global']}" if "graph_n_global" in sizes else ""
         lines.append(f"The full model's graph: {sizes['graph_sequences']} training sequences, "
                      f"{sizes['graph_frames']} frames{n_global}.")
     return "\n".join(lines) + "\n"
