@@ -153,6 +153,10 @@ class TrainConfig:
         max_cached_frames: Frames kept decoded in memory.
         graph: Similarity graph used by the class-aware variants (ignored by ``don``); built
             from the training sequences and kept as ``graph.npz`` in the run when not given.
+        init_from: A trained model (file, stem or run folder) whose network weights the run
+            starts from instead of random or ImageNet ones; the optimizer, schedule and
+            step count start afresh, the network options must match its, the image size
+            may differ (:mod:`cadon_viz.train.init_weights`).
         class_aware: Featuriser, K and walk settings of the class-aware variants.
         network: Network shape and initialisation.
         sampling: Correspondence counts and tests.
@@ -179,6 +183,7 @@ class TrainConfig:
     image_log_every: int = 250
     max_cached_frames: int = 4096
     graph: Path | None = None
+    init_from: Path | None = None
     class_aware: ClassAwareConfig = field(default_factory=ClassAwareConfig)
     network: NetworkConfig = field(default_factory=NetworkConfig)
     sampling: SamplingConfig = field(default_factory=SamplingConfig)
@@ -239,7 +244,8 @@ RESUME_KEYS = ("variant", "dataset", "network.backbone", "network.descriptor_dim
                "lr_decay_every", "weight_decay", "class_aware.soft_weight",
                "class_aware.soft_warmup", "class_aware.soft_normalise",
                "class_aware.separate_negatives", "augment", "augmentation.*", "sampling.*",
-               "class_aware.*", "clutter.*", "loss.*", "network.norm", "network.decoder")
+               "class_aware.*", "clutter.*", "loss.*", "network.norm", "network.decoder",
+               "init_from")
 
 # settings under a ``.*`` key that do not change what is trained
 RESUME_IGNORED = ("class_aware.featuriser_weights",)

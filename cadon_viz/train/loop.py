@@ -30,6 +30,7 @@ from cadon_viz.model.checkpoint import (
     load_checkpoint,
     non_finite,
     prune_checkpoints,
+    read_meta,
     save_checkpoint,
     step_stem,
 )
@@ -38,6 +39,7 @@ from cadon_viz.model.network import DenseObjectNet
 from cadon_viz.stale import remove_stale_temporaries
 from cadon_viz.train import distributed
 from cadon_viz.train.config import DEFAULT_CONFIG, TrainConfig, resume_conflicts
+from cadon_viz.train.init_weights import load_initial_weights
 from cadon_viz.train.logging import TrainLogger
 from cadon_viz.train.variants import (
     Batch,
@@ -221,6 +223,16 @@ def _resume(run_dir: Path, network, optimizer, schedule, config: TrainConfig,
     return int(meta["step"]), None if seconds is None else float(seconds)
 
 
+def _initial_weights(out: Path, network, config: TrainConfig) -> dict | None:
+    """What ``--init-from`` started the run from: loaded into ``network`` for a new run; for a
+    resumed one (whose checkpoint holds the weights already) read from its record."""
+    latest = latest_checkpoint(out)
+    if latest is not None:
+        return read_meta(latest).get("init")
+    return load_initial_weights(config.init_from, network,
+                                dataclasses.asdict(config.network))
+
+
 def _any_match(batch: Batch, info: distributed.DistInfo) -> bool:
     """Whether any process's batch holds a match pair (every rank gets the same answer)."""
     count = sum(len(term) for term in batch.terms if term.kind in ("match", "softmax"))
@@ -291,6 +303,7 @@ def run_training(
         optimizer, schedule = make_optimizer(network, config)
         start, seconds_before = _resume(out, network, optimizer, schedule, config, variant,
                                         fingerprint)
+        init = _initial_weights(out, network, config) if config.init_from else None
         if info.is_main:  # what a killed checkpoint write left
             for folder in (out, checkpoint_dir(out)):
                 remove_stale_temporaries(folder, before=started)
@@ -350,7 +363,7 @@ def run_training(
                 save_checkpoint(
                     step_stem(out, done), network.state_dict(),
                     _meta(config, variant, dataset, fingerprint, done,
-                          scheduler=schedule.state_dict(), metrics=metrics()),
+                          scheduler=schedule.state_dict(), metrics=metrics(), init=init),
                     optimizer.state_dict(),
                 )
                 prune_checkpoints(out, config.keep_checkpoints)
@@ -360,7 +373,8 @@ def run_training(
         if info.is_main:
             save_checkpoint(
                 out / "model", network.state_dict(),
-                _meta(config, variant, dataset, fingerprint, final, metrics=metrics()),
+                _meta(config, variant, dataset, fingerprint, final, metrics=metrics(),
+                      init=init),
             )
         logger.close()
         distributed.barrier(info)
