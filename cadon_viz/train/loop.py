@@ -229,8 +229,10 @@ def _initial_weights(out: Path, network, config: TrainConfig) -> dict | None:
     latest = latest_checkpoint(out)
     if latest is not None:
         return read_meta(latest).get("init")
-    return load_initial_weights(config.init_from, network,
-                                dataclasses.asdict(config.network))
+    init = load_initial_weights(config.init_from, network, dataclasses.asdict(config.network))
+    log.info("weights from %s (step %s), not the initialisation above", init["path"],
+             init["step"])
+    return init
 
 
 def _any_match(batch: Batch, info: distributed.DistInfo) -> bool:
