@@ -79,3 +79,28 @@ def test_daisy_runs_as_a_method(benchmark):
                    progress=False)
     m = res["DAISY"].metrics()
     assert m["pairs"] == 4 and 0.0 <= m["median"] < 1.0
+
+
+class Counting:
+    """The exact describer, counting the frames it describes as clutter and as any other."""
+
+    def __init__(self):
+        self.calls = {"frames": 0, "clutter": 0}
+
+    def describe(self, images):
+        self.calls["frames"] += 1
+        return ColourIsNormal().describe(images)
+
+    def describe_clutter(self, images):
+        self.calls["clutter"] += 1
+        return Constant().describe(images)
+
+
+def test_clutter_frames_are_described_by_the_clutter_rule_and_only_they(benchmark):
+    dataset, content = benchmark
+    counting = Counting()
+    single = evaluate(dataset, content, {"m": counting}, "single_object", progress=False)
+    assert counting.calls["clutter"] == 0 and single["m"].metrics()["under_0.02"] == 1.0
+    multi = evaluate(dataset, content, {"m": counting}, "multi_object", progress=False)
+    assert counting.calls["clutter"] == 3  # the clutter scene's three frames, once each
+    assert multi["m"].metrics()["under_0.10"] == 0.0  # the clutter rule's (constant) answer

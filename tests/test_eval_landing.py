@@ -118,13 +118,22 @@ def test_landing_command_writes_table_json_and_plot(tiny_sim, tmp_path, capsys):
     out = tmp_path / "landing"
     with pytest.raises(SystemExit) as e:
         main(["eval", "landing", str(tiny_sim), "--models", str(tmp_path / "don"), "--daisy",
-              "--out", str(out), "--frames-per-scene", "1", "--clicks-per-frame", "2"])
+              "--out", str(out), "--frames-per-scene", "1", "--clicks-per-frame", "2",
+              "--clutter-scales", "2"])
     assert e.value.code == 0
     data = json.loads((out / "landing.json").read_text())
-    assert set(data["models"]) == {"don", "DAISY"} and "DAISY - don" in data["paired"]
+    assert set(data["models"]) == {"don", "don@clutter2", "DAISY"}
+    assert {"DAISY - don", "don@clutter2 - don"} <= set(data["paired"])
     assert (out / "landing.png").stat().st_size > 0
     assert "| DAISY |" in (out / "landing.md").read_text()
     assert (out / "command.txt").read_text().startswith("cadon-viz eval landing")
+
+
+def test_a_bad_clutter_scale_is_refused_by_name(tiny_sim, tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["eval", "landing", str(tiny_sim), "--daisy", "--out", str(tmp_path / "l"),
+              "--clutter-scales", "0"])
+    assert e.value.code != 0 and "--clutter-scales" in capsys.readouterr().out
 
 
 def test_landing_without_clutter_names_the_dataset(tmp_path, capsys):

@@ -3,14 +3,19 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 
 from cadon_viz.model.query import best_match
 from cadon_viz.model.scale import (
+    AtScale,
     AtTrainingSize,
+    ByFrameKind,
     at_training_size,
+    describe_as,
     resize_descriptors,
     resize_images,
+    scaled_size,
     training_size,
 )
 
@@ -99,3 +104,34 @@ def test_the_evaluation_and_the_app_describe_a_checkpoint_at_its_training_size(t
         assert out.shape == (1, 3, 48, 64)
         small = describer.model.describe(resize_images(frame, 24, 32))
         assert torch.allclose(out, resize_descriptors(small, 48, 64), atol=1e-5)
+
+
+def test_scaled_size_rounds_to_the_stride_and_keeps_one_cell():
+    assert scaled_size((120, 160), 2.0) == (240, 320)
+    assert scaled_size((120, 160), 1.7) == (208, 272)
+    assert scaled_size((12, 16), 0.1) == (8, 8)
+
+
+def test_at_scale_describes_at_a_multiple_of_the_training_size_and_answers_at_the_image():
+    model = Pixels({"train": {"height": 24, "width": 32}})
+    out = AtScale(model, 2.0).describe(ramp(96, 128))
+    assert model.sizes == [(48, 64)] and out.shape == (1, 3, 96, 128)
+    plain = Pixels({"train": {"height": None, "width": None}})  # trained at the frames' size
+    AtScale(plain, 0.5).describe(ramp(96, 128))
+    assert plain.sizes == [(48, 64)]
+    same = Pixels({"train": {"height": 48, "width": 64}})
+    assert torch.equal(AtScale(same, 2.0).describe(ramp(96, 128)), same.describe(ramp(96, 128)))
+    with pytest.raises(ValueError, match="> 0"):
+        AtScale(model, 0.0)
+
+
+def test_clutter_frames_go_to_the_clutter_describer_only():
+    frames, clutter = Pixels(), Pixels({"train": {"height": 24, "width": 32}})
+    both = ByFrameKind(frames, AtScale(clutter, 2.0))
+    describe_as(both, ramp(96, 128), clutter=False)
+    assert frames.sizes == [(96, 128)] and clutter.sizes == []
+    describe_as(both, ramp(96, 128), clutter=True)
+    assert frames.sizes == [(96, 128)] and clutter.sizes == [(48, 64)]
+    alone = Pixels()  # a describer without a clutter rule describes clutter as any frame
+    describe_as(alone, ramp(96, 128), clutter=True)
+    assert alone.sizes == [(96, 128)]

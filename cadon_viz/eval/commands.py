@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import tyro
@@ -16,17 +17,29 @@ def _record(out: Path) -> None:
     atomic_write_text(out / "command.txt", invocation() + "\n")
 
 
-def _methods(models: tuple[Path, ...], daisy: bool) -> dict:
-    """The models to evaluate by their table names, DAISY last if asked for."""
+def _methods(models: tuple[Path, ...], daisy: bool,
+             clutter_scales: tuple[float, ...] = ()) -> dict:
+    """The models to evaluate by their table names, each model again as ``NAME@clutterK``
+    for every factor ``K`` of ``clutter_scales`` (its clutter frames described at ``K``
+    times its training size), DAISY last if asked for."""
+    from cadon_viz.errors import OptionError
     from cadon_viz.eval.daisy import Daisy
     from cadon_viz.model.checkpoint import model_name
     from cadon_viz.model.infer import DescriptorModel
-    from cadon_viz.model.scale import at_training_size
+    from cadon_viz.model.scale import AtScale, ByFrameKind, at_training_size
 
+    for factor in clutter_scales:
+        if not (math.isfinite(factor) and factor > 0):
+            raise OptionError("--clutter-scales", f"each factor must be a positive number, "
+                                                  f"got {factor}")
     methods: dict = {}
     for path in models:  # each described at the size it was trained at (model.scale)
         model = DescriptorModel.load(path)
-        methods[model_name(path, model.meta)] = at_training_size(model)
+        name = model_name(path, model.meta)
+        methods[name] = at_training_size(model)
+        for factor in clutter_scales:
+            methods[f"{name}@clutter{factor:g}"] = ByFrameKind(methods[name],
+                                                               AtScale(model, factor))
     if daisy:
         methods["DAISY"] = Daisy()
     return methods
@@ -57,6 +70,7 @@ def correspondence(
     max_pairs: int = 2000,
     reference: str | None = None,
     seed: int = 0,
+    clutter_scales: tuple[float, ...] = (),
 ) -> int:
     """Best-match keypoint errors of each model (and DAISY): CDF figure and metrics JSON.
 
@@ -77,6 +91,11 @@ def correspondence(
         reference: Method name the paired differences are taken against (default: ``don``
             when a model is named so, else none are taken).
         seed: Seed of the pair sample and of the bootstrap.
+        clutter_scales: Evaluate each model again with its clutter (multi-object) frames
+            described at each of these multiples of its training size, as ``NAME@clutterK``
+            (objects in clutter look about half as large as in the single-object captures:
+            ``scripts/object_scale.py``); a query-time setting, the plain model stays the
+            figure.
     """
     import json
 
@@ -102,7 +121,7 @@ def correspondence(
     root = dataset or _dataset_root(benchmark, content.dataset)
     ds = Dataset.open(root)
     check_against_dataset(content, ds, benchmark)
-    methods = _methods(models, daisy)
+    methods = _methods(models, daisy, clutter_scales)
     if not methods:
         print("ERROR nothing to evaluate: pass --models and/or --daisy")
         return 1
@@ -284,6 +303,7 @@ def landing(
     reference: str | None = None,
     seed: int = 0,
     training_sequences: int | None = None,
+    clutter_scales: tuple[float, ...] = (),
 ) -> int:
     """Where a click lands: the object under each best match in the clutter scenes.
 
@@ -307,6 +327,11 @@ def landing(
         seed: Seed of the clicks and of the bootstrap.
         training_sequences: Training sequences clicked too, for the split rows only
             (default: as many as the held-out sources; 0: none).
+        clutter_scales: Evaluate each model again with its clutter frames (the targets)
+            described at each of these multiples of its training size, as ``NAME@clutterK``
+            (objects in clutter look about half as large as in the single-object captures:
+            ``scripts/object_scale.py``); a query-time setting, the plain model stays the
+            figure.
     """
     import json
 
@@ -330,7 +355,7 @@ def landing(
         at_least("--training-sequences", training_sequences, 0)
     writable_dir(out)
     ds = Dataset.open(dataset)
-    methods = _methods(models, daisy)
+    methods = _methods(models, daisy, clutter_scales)
     if not methods:
         print("ERROR nothing to evaluate: pass --models and/or --daisy")
         return 1
@@ -341,7 +366,8 @@ def landing(
     except ValueError as e:
         raise UserError(str(e)) from None
     results = [land(method.describe, name, clicks, targets, frames,
-                    progress=lambda xs, n=name: tqdm(xs, desc=n, unit="frame"))
+                    progress=lambda xs, n=name: tqdm(xs, desc=n, unit="frame"),
+                    describe_clutter=getattr(method, "describe_clutter", None))
                for name, method in methods.items()]
     summaries, paired = main_rows(results, clicks, reference, seed)  # held-out clicks
     splits = landing_splits(results, clicks, targets, training_objects(ds), reference, seed)

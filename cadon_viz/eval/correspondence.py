@@ -27,10 +27,12 @@ from cadon_viz.eval.measures import pair_measures
 from cadon_viz.eval.metrics import summarise
 from cadon_viz.eval.pairs import EvalPair, evaluation_pairs, pair_error
 from cadon_viz.model.query import best_match, pixel_to_world
+from cadon_viz.model.scale import describe_as
 
 
 class Describer(Protocol):
-    """Anything that maps ``uint8 (B, H, W, 3)`` images to ``(B, D, H, W)`` descriptors."""
+    """Anything that maps ``uint8 (B, H, W, 3)`` images to ``(B, D, H, W)`` descriptors (and
+    may describe clutter frames its own way: :func:`cadon_viz.model.scale.describe_as`)."""
 
     def describe(self, images: np.ndarray) -> torch.Tensor: ...
 
@@ -66,15 +68,18 @@ class MethodResult:
 class _DescriptorCache:
     """Descriptors of each (method, image) computed once; images read once."""
 
-    def __init__(self, frame_of: Callable[[int], Frame], describer: Describer):
+    def __init__(self, frame_of: Callable[[int], Frame], describer: Describer,
+                 is_clutter: Callable[[int], bool] = lambda image_id: False):
         self.frame_of = frame_of
         self.describer = describer
+        self.is_clutter = is_clutter
         self.cache: dict[int, torch.Tensor] = {}
 
     def __call__(self, image_id: int) -> torch.Tensor:
         if image_id not in self.cache:
             rgb = np.array(self.frame_of(image_id).rgb())  # writable copy for torch
-            self.cache[image_id] = self.describer.describe(rgb[None])[0].float().cpu()
+            described = describe_as(self.describer, rgb[None], self.is_clutter(image_id))
+            self.cache[image_id] = described[0].float().cpu()
         return self.cache[image_id]
 
 
@@ -116,9 +121,11 @@ def evaluate(
     """Errors of every method on the pairs of one target kind."""
     pairs = evaluation_pairs(content, target_kind, max_pairs=max_pairs, seed=seed)
     frame_of = _frame_lookup(dataset, content)
+    kinds = {i.id: i.kind for i in content.images}
     results = {}
     for name, describer in methods.items():
-        cache = _DescriptorCache(frame_of, describer)
+        cache = _DescriptorCache(frame_of, describer,
+                                 lambda image_id: kinds[image_id] == "multi_object")
         errors, errors_3d, measures = [], [], []
         masks: dict[int, np.ndarray | None] = {}
         it: Iterable[EvalPair] = pairs

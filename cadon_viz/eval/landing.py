@@ -268,7 +268,9 @@ def nearest_pixel(squared: torch.Tensor, region: np.ndarray | None = None
 
 def landing(describe: Callable[[np.ndarray], torch.Tensor], name: str, clicks: list[Click],
             targets: list[Target], frames: Mapping[tuple[str, int], Frame],
-            progress: Callable[[Iterable], Iterable] = iter) -> LandingResult:
+            progress: Callable[[Iterable], Iterable] = iter,
+            describe_clutter: Callable[[np.ndarray], torch.Tensor] | None = None
+            ) -> LandingResult:
     """Matches every click into every target of its category and sorts where it landed,
     for the search over the whole target, over its object pixels (instance mask > 0) and
     over the pixels above the support plane of its depth (no ground truth).
@@ -278,11 +280,12 @@ def landing(describe: Callable[[np.ndarray], torch.Tensor], name: str, clicks: l
         name: The model's name.
         clicks, targets, frames: As :func:`sample_clicks` returns them.
         progress: Wraps the loop over source frames (e.g. a tqdm).
+        describe_clutter: Describes the targets (clutter frames) instead of ``describe``.
     """
-    def desc(key):
-        return describe(frames[key].rgb())[0].float().cpu()
+    def desc(key, by=describe):
+        return by(frames[key].rgb())[0].float().cpu()
 
-    target_desc = [desc((t.scene, t.frame)) for t in targets]
+    target_desc = [desc((t.scene, t.frame), describe_clutter or describe) for t in targets]
     on_objects = [np.asarray(t.instance_mask) > 0 for t in targets]
     above_table = [t.above_table if t.above_table is not None else
                    foreground_mask(np.asarray(frames[(t.scene, t.frame)].depth()),

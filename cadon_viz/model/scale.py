@@ -74,3 +74,64 @@ def at_training_size(model: Any) -> Any:
     :class:`AtTrainingSize`."""
     size = training_size(getattr(model, "meta", {}) or {})
     return model if size is None else AtTrainingSize(model, *size)
+
+
+def scaled_size(size: tuple[int, int], factor: float, multiple: int = 8) -> tuple[int, int]:
+    """``(height, width)`` times ``factor``, each rounded to a multiple of ``multiple`` (the
+    network's stride), at least one multiple."""
+    return tuple(max(multiple, int(round(s * factor / multiple)) * multiple)
+                 for s in size)  # type: ignore[return-value]
+
+
+@dataclass(frozen=True)
+class AtScale:
+    """A describer that runs ``model`` at ``factor`` times the size it was trained at (the
+    image's own size for a model trained at the frames' size) and answers at the image's
+    size: how a clutter frame, whose objects look about half as large as in the
+    single-object captures (``scripts/object_scale.py``), is shown to the network with its
+    objects at the size it learned them.
+
+    Attributes:
+        model: A :class:`cadon_viz.model.infer.DescriptorModel` (its ``meta`` gives the
+            training size).
+        factor: Multiple of the training size, > 0.
+    """
+
+    model: Any
+    factor: float
+
+    def __post_init__(self) -> None:
+        if not self.factor > 0:
+            raise ValueError(f"scale factor must be > 0, got {self.factor}")
+
+    def describe(self, images: np.ndarray) -> torch.Tensor:
+        images = images[None] if images.ndim == 3 else images
+        base = training_size(getattr(self.model, "meta", {}) or {}) or images.shape[1:3]
+        return AtTrainingSize(self.model, *scaled_size(base, self.factor)).describe(images)
+
+
+@dataclass(frozen=True)
+class ByFrameKind:
+    """A describer with another describer for clutter (multi-object) frames.
+
+    Attributes:
+        frames: Describes every other frame (``describe``).
+        clutter: Describes clutter frames (``describe_clutter``).
+    """
+
+    frames: Any
+    clutter: Any
+
+    def describe(self, images: np.ndarray) -> torch.Tensor:
+        return self.frames.describe(images)
+
+    def describe_clutter(self, images: np.ndarray) -> torch.Tensor:
+        return self.clutter.describe(images)
+
+
+def describe_as(describer: Any, images: np.ndarray, clutter: bool) -> torch.Tensor:
+    """``describer``'s descriptors of ``images``, by ``describe_clutter`` for a clutter frame
+    where it has one."""
+    if clutter and hasattr(describer, "describe_clutter"):
+        return describer.describe_clutter(images)
+    return describer.describe(images)
