@@ -104,3 +104,30 @@ def test_clutter_frames_are_described_by_the_clutter_rule_and_only_they(benchmar
     multi = evaluate(dataset, content, {"m": counting}, "multi_object", progress=False)
     assert counting.calls["clutter"] == 3  # the clutter scene's three frames, once each
     assert multi["m"].metrics()["under_0.10"] == 0.0  # the clutter rule's (constant) answer
+
+
+def test_the_command_pairs_each_clutter_scale_with_its_model(benchmark, tmp_path):
+    import json
+
+    from cadon_viz.cli import main
+    from cadon_viz.data.keypoints import save_keypoints
+    from cadon_viz.model.network import NetworkConfig
+    from cadon_viz.train.config import TrainConfig
+    from cadon_viz.train.loop import run_training
+
+    dataset, content = benchmark
+    run_training(dataset.root, tmp_path / "don", "don", TrainConfig(
+        iterations=1, network=NetworkConfig(backbone="resnet18", imagenet=False)),
+        progress=False)
+    save_keypoints(tmp_path / "keypoints.json", content)
+    with pytest.raises(SystemExit) as e:
+        main(["eval", "correspondence", "--benchmark", str(tmp_path / "keypoints.json"),
+              "--dataset", str(dataset.root), "--models", str(tmp_path / "don"), "--daisy",
+              "--reference", "DAISY", "--clutter-scales", "2", "--out", str(tmp_path / "c")])
+    assert e.value.code == 0
+    metrics = json.loads((tmp_path / "c" / "metrics.json").read_text())
+    assert set(metrics["multi_object"]) == {"don", "don@clutter2", "DAISY"}
+    assert set(metrics["paired"]["multi_object"]) == {
+        "don - DAISY", "don@clutter2 - DAISY", "don@clutter2 - don"}
+    same = metrics["paired"]["single_object"]["don@clutter2 - don"]["under_0.05"]
+    assert same["difference"] == 0.0  # single-object frames are described as before

@@ -119,11 +119,11 @@ def test_landing_command_writes_table_json_and_plot(tiny_sim, tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         main(["eval", "landing", str(tiny_sim), "--models", str(tmp_path / "don"), "--daisy",
               "--out", str(out), "--frames-per-scene", "1", "--clicks-per-frame", "2",
-              "--clutter-scales", "2"])
+              "--clutter-scales", "2", "--reference", "DAISY"])
     assert e.value.code == 0
     data = json.loads((out / "landing.json").read_text())
     assert set(data["models"]) == {"don", "don@clutter2", "DAISY"}
-    assert {"DAISY - don", "don@clutter2 - don"} <= set(data["paired"])
+    assert set(data["paired"]) == {"don - DAISY", "don@clutter2 - DAISY", "don@clutter2 - don"}
     assert (out / "landing.png").stat().st_size > 0
     assert "| DAISY |" in (out / "landing.md").read_text()
     assert (out / "command.txt").read_text().startswith("cadon-viz eval landing")

@@ -45,6 +45,12 @@ def _methods(models: tuple[Path, ...], daisy: bool,
     return methods
 
 
+def _clutter_variants(names) -> list[tuple[str, str]]:
+    """``(NAME@clutterK, NAME)`` for each method that :func:`_methods` added for a clutter
+    scale: the pairs whose paired difference says what the scale does."""
+    return [(name, name.rsplit("@clutter", 1)[0]) for name in names if "@clutter" in name]
+
+
 def _reference(reference: str | None, methods: dict) -> str:
     """The ``--reference`` method: ``don`` by default; a given name must be a method's.
 
@@ -95,7 +101,7 @@ def correspondence(
             described at each of these multiples of its training size, as ``NAME@clutterK``
             (objects in clutter look about half as large as in the single-object captures:
             ``scripts/object_scale.py``); a query-time setting, the plain model stays the
-            figure.
+            figure. Each is paired with its plain model too (``NAME@clutterK - NAME``).
     """
     import json
 
@@ -137,6 +143,10 @@ def correspondence(
             metrics[kind] = kind_metrics(errors, {n: r.metrics() for n, r in res.items()}, seed,
                                          clusters)
             paired[kind] = paired_table(errors, reference, seed=seed, clusters=clusters)
+            for scaled, base in _clutter_variants(errors):  # each scale against its model
+                if base != reference:
+                    paired[kind] |= paired_table({base: errors[base], scaled: errors[scaled]},
+                                                 base, seed=seed, clusters=clusters)
             add_measures(metrics[kind], paired[kind], res, reference, clusters, seed)  # DON's
             if kind == "single_object":  # same-instance and cross-instance pairs apart
                 same = same_instance(content, pairs)
@@ -331,7 +341,7 @@ def landing(
             described at each of these multiples of its training size, as ``NAME@clutterK``
             (objects in clutter look about half as large as in the single-object captures:
             ``scripts/object_scale.py``); a query-time setting, the plain model stays the
-            figure.
+            figure. Each is paired with its plain model too (``NAME@clutterK - NAME``).
     """
     import json
 
@@ -370,6 +380,10 @@ def landing(
                     describe_clutter=getattr(method, "describe_clutter", None))
                for name, method in methods.items()]
     summaries, paired = main_rows(results, clicks, reference, seed)  # held-out clicks
+    by_name = {r.model: r for r in results}
+    for scaled, base in _clutter_variants(by_name):  # each scale against its model
+        if base != reference:
+            paired |= main_rows([by_name[base], by_name[scaled]], clicks, base, seed)[1]
     splits = landing_splits(results, clicks, targets, training_objects(ds), reference, seed)
     table = markdown_table(summaries, paired) + "\n\n" + split_table(splits)
     atomic_write_text(out / "landing.md", table + "\n")
