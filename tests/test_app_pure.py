@@ -170,6 +170,34 @@ def test_descriptor_cache_computes_once(tmp_path):
     assert a.shape == (2, 24, 32)
 
 
+def test_clutter_frames_are_described_by_the_clutter_rule(tmp_path):
+    from cadon_viz.data import layout
+    from cadon_viz.data.files import atomic_write_yaml
+    from cadon_viz.data.scene import Dataset, ObjectInfo, SceneMeta
+    from cadon_viz.model.scale import ByFrameKind
+    from cadon_viz.testing import make_dataset
+
+    ds = make_dataset(tmp_path, n_scenes=2, width=32, height=24, n_frames=1, mesh=False)
+    clutter = ds.scenes[1]
+    atomic_write_yaml(layout.scene_meta_path(clutter.path), SceneMeta(
+        "multi_object", (ObjectInfo(1, "ball_1", "ball"),), split="test").to_dict())
+    ds = Dataset.open(ds.root)
+    cache = DescriptorCache(FrameCache(ds), [NamedModel("m", ByFrameKind(
+        PositionModel(1.0), PositionModel(5.0)))])
+    single = cache.get((ds.scenes[0].name, ds.scenes[0].indices[0]), "m")
+    scene = ds.scene(clutter.name)
+    multi = cache.get((scene.name, scene.indices[0]), "m")
+    assert float(single.max()) < 1.0 < float(multi.max())  # the clutter describer's scale
+
+
+def test_a_bad_clutter_scale_is_refused_before_loading(tmp_path):
+    from cadon_viz.errors import OptionError
+    from cadon_viz.viz.commands import build_app
+
+    with pytest.raises(OptionError, match="--clutter-scale"):
+        build_app(tmp_path, [], port=0, clutter_scale=0.0)
+
+
 def test_graph_node_labels(tmp_path):
     from cadon_viz.testing import make_dataset, make_graph
     from cadon_viz.viz.context import AppContext

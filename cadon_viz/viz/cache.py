@@ -15,6 +15,7 @@ import numpy as np
 import torch
 
 from cadon_viz.data.scene import Dataset
+from cadon_viz.model.scale import describe_as
 from cadon_viz.viz.descriptor_colours import apply_projection
 from cadon_viz.viz.models import NamedModel
 from cadon_viz.viz.projections import ProjectionStore
@@ -131,7 +132,8 @@ class DescriptorCache:
     def get(self, key: FrameKey, model: str) -> torch.Tensor:
         def compute() -> tuple[torch.Tensor, torch.Tensor]:
             rgb = self.frames.get(key).rgb
-            out = self.models[model].model.describe(rgb[None])[0]
+            clutter = self.frames.dataset.scene(key[0]).meta.kind == "multi_object"
+            out = describe_as(self.models[model].model, rgb[None], clutter)[0]
             self.computed += 1
             full = out.detach().to("cpu", torch.float32).contiguous()
             return full, full[:, ::2, ::2].contiguous()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import tyro
@@ -20,6 +21,7 @@ def serve(
     device: str | None = None,
     threads: int = 1,
     allow_origin: list[str] = [],  # noqa: B006 - tyro reads the default; it is never mutated
+    clutter_scale: float = 1.0,
 ) -> int:
     """Serves the browser app over a dataset and trained runs (localhost by default).
 
@@ -42,10 +44,14 @@ def serve(
         allow_origin: Further origins (scheme://host:port) whose pages may connect, e.g.
             http://myhost:8080 when the app is opened by another name than --host; pages
             of any other site are refused.
+        clutter_scale: Describe the clutter (multi-object) scenes' frames at this multiple
+            of each model's training size: objects in clutter look about half as large as
+            in the single-object captures, and 2 shows them to the network at the size it
+            learned them (docs/results/clutter.md, *Object scale*).
     """
     try:
         app = build_app(dataset, list(models), host, port, rerun, graph, standins, device,
-                        threads, list(allow_origin))
+                        threads, list(allow_origin), clutter_scale)
     except AppSetupError as e:
         print(f"ERROR {e}")
         return 1
@@ -69,6 +75,7 @@ def build_app(
     device: str | None = None,
     threads: int = 1,
     allow_origin: list[str] | None = None,
+    clutter_scale: float = 1.0,
 ):
     """Starts the app (serving in the background) and returns it; see :func:`serve`.
 
@@ -88,6 +95,8 @@ def build_app(
     from cadon_viz.viz.models import load_models, standin_models
     from cadon_viz.web_origin import check_allow_origins
 
+    if not (math.isfinite(clutter_scale) and clutter_scale > 0):
+        raise OptionError("--clutter-scale", f"must be a positive number, got {clutter_scale}")
     check_listen(host, port)  # before minutes of loading, and viser would move port
     check_allow_origins(allow_origin or ())
     if threads > 0:
@@ -97,7 +106,7 @@ def build_app(
     except DatasetError as e:
         raise AppSetupError(str(e)) from None
     try:
-        loaded = load_models(list(models), device=device)
+        loaded = load_models(list(models), device=device, clutter_scale=clutter_scale)
     except CheckpointError as e:
         raise AppSetupError(str(e)) from None
     except (OSError, ValueError, KeyError) as e:

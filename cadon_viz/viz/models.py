@@ -81,7 +81,8 @@ def standin_models() -> list[NamedModel]:
             NamedModel("colour", ColourModel(), kernel=0.1)]
 
 
-def load_models(paths: list[Path], device: str | None = None) -> list[NamedModel]:
+def load_models(paths: list[Path], device: str | None = None,
+                clutter_scale: float = 1.0) -> list[NamedModel]:
     """Loads run folders or checkpoints with the model stage's loader.
 
     Names come from the checkpoint's recorded variant, else the file or folder
@@ -92,7 +93,7 @@ def load_models(paths: list[Path], device: str | None = None) -> list[NamedModel
     """
     from cadon_viz.model.checkpoint import resolve_model_path
     from cadon_viz.model.infer import DescriptorModel
-    from cadon_viz.model.scale import at_training_size
+    from cadon_viz.model.scale import AtScale, ByFrameKind, at_training_size
 
     out: list[NamedModel] = []
     seen: set[str] = set()
@@ -103,7 +104,10 @@ def load_models(paths: list[Path], device: str | None = None) -> list[NamedModel
         while name in seen:
             name, i = f"{base}-{i}", i + 1
         seen.add(name)
-        out.append(NamedModel(name, at_training_size(model),
+        describer = at_training_size(model)
+        if clutter_scale != 1.0:  # clutter frames at another multiple of the training size
+            describer = ByFrameKind(describer, AtScale(model, clutter_scale))
+        out.append(NamedModel(name, describer,
                               kernel=float(model.meta.get("kernel", 0.25)),
                               path=resolve_model_path(Path(path))))
     return out
