@@ -10,8 +10,10 @@ same models. Per run the table shows the two models' fractions within 0.05 (mult
 single-object pairs) and the paired difference with its 95% bootstrap interval (metrics.json
 ``paired``), and with a landing folder the same for the clicks on the clicked category, with
 the plain search and with the search above the table (landing.json ``paired`` and its
-``depth_foreground`` split); per set with two or more seeds the mean +- standard deviation
-over seeds and a t-interval of the mean. The last line printed is JSON.
+``depth_foreground`` split, left out where a landing holds no such pair: ``eval landing``
+pairs a clutter scale with its own model in the main rows only); per set with two or more
+seeds the mean +- standard deviation over seeds and a t-interval of the mean. The last line
+printed is JSON.
 """
 
 from __future__ import annotations
@@ -94,6 +96,8 @@ def main(args: Args) -> None:
             data = read_json(path, command)
             for kind in kinds:
                 row = read_row(data, args.label, kind)
+                if row is None and kind == "clicks_above_table":
+                    continue  # pairs --reference alone takes in splits: the column is left out
                 if row is None:
                     raise SystemExit(f"ERROR {path}: no paired {args.label!r} for {kind}")
                 rows.setdefault(set_name, {}).setdefault(seed, {})[kind] = row

@@ -71,6 +71,18 @@ def test_landing_columns_only_where_every_run_has_them(tmp_path):
     assert out.returncode != 0 and "none/landing.json: no landing.json" in out.stderr
 
 
+def test_a_landing_without_the_pair_above_the_table_keeps_its_clicks(tmp_path):
+    write_metrics(tmp_path / "s0", (0.10, 0.14), (0.40, 0.41))
+    write_landing(tmp_path / "l0", (0.40, 0.45), (0.50, 0.60))
+    landing = json.loads((tmp_path / "l0" / "landing.json").read_text())
+    landing["splits"]["depth_foreground"]["paired"] = {}
+    (tmp_path / "l0" / "landing.json").write_text(json.dumps(landing))
+    out = run("--label", LABEL, "--runs", f"a:0={tmp_path / 's0'},{tmp_path / 'l0'}")
+    assert out.returncode == 0, out.stderr
+    header = out.stdout.splitlines()[0]
+    assert "clicks on the category" in header and "above the table" not in header
+
+
 def test_missing_metrics_or_label_name_the_file(tmp_path):
     out = run("--label", LABEL, "--runs", f"a:0={tmp_path / 'none'}")
     assert out.returncode != 0 and "none/metrics.json: no metrics.json" in out.stderr
