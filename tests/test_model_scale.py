@@ -84,7 +84,7 @@ def test_the_best_match_through_the_smaller_size_stays_on_the_queried_pixel():
 def test_the_evaluation_and_the_app_describe_a_checkpoint_at_its_training_size(tmp_path):
     """A run trained with --height 24 --width 32, loaded by `cadon-viz eval` and by the app,
     describes a 48x64 frame at 24x32 and answers at 48x64."""
-    from cadon_viz.eval.commands import _methods
+    from cadon_viz.eval.methods import load_methods
     from cadon_viz.model.checkpoint import save_checkpoint
     from cadon_viz.model.network import DenseObjectNet, NetworkConfig
     from cadon_viz.viz.models import load_models
@@ -96,7 +96,7 @@ def test_the_evaluation_and_the_app_describe_a_checkpoint_at_its_training_size(t
             "train": {"height": 24, "width": 32}}
     save_checkpoint(tmp_path / "run" / "model", net.state_dict(), meta)
     frame = ramp(48, 64)
-    for describer in (*_methods((tmp_path / "run",), daisy=False).values(),
+    for describer in (*load_methods((tmp_path / "run",), daisy=False).values(),
                       load_models([tmp_path / "run"], device="cpu")[0].model):
         assert isinstance(describer, AtTrainingSize)
         assert (describer.height, describer.width) == (24, 32)

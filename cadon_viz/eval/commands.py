@@ -3,10 +3,11 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import tyro
+
+from cadon_viz.eval.methods import clutter_variants, load_methods, reference_name
 
 
 def _record(out: Path) -> None:
@@ -15,56 +16,6 @@ def _record(out: Path) -> None:
     from cadon_viz.data.files import atomic_write_text
 
     atomic_write_text(out / "command.txt", invocation() + "\n")
-
-
-def _methods(models: tuple[Path, ...], daisy: bool,
-             clutter_scales: tuple[float, ...] = ()) -> dict:
-    """The models to evaluate by their table names, each model again as ``NAME@clutterK``
-    for every factor ``K`` of ``clutter_scales`` (its clutter frames described at ``K``
-    times its training size), DAISY last if asked for."""
-    from cadon_viz.errors import OptionError
-    from cadon_viz.eval.daisy import Daisy
-    from cadon_viz.model.checkpoint import model_name
-    from cadon_viz.model.infer import DescriptorModel
-    from cadon_viz.model.scale import AtScale, ByFrameKind, at_training_size
-
-    for factor in clutter_scales:
-        if not (math.isfinite(factor) and factor > 0):
-            raise OptionError("--clutter-scales", f"each factor must be a positive number, "
-                                                  f"got {factor}")
-    methods: dict = {}
-    for path in models:  # each described at the size it was trained at (model.scale)
-        model = DescriptorModel.load(path)
-        name = model_name(path, model.meta)
-        methods[name] = at_training_size(model)
-        for factor in clutter_scales:
-            methods[f"{name}@clutter{factor:g}"] = ByFrameKind(methods[name],
-                                                               AtScale(model, factor))
-    if daisy:
-        methods["DAISY"] = Daisy()
-    return methods
-
-
-def _clutter_variants(names) -> list[tuple[str, str]]:
-    """``(NAME@clutterK, NAME)`` for each method that :func:`_methods` added for a clutter
-    scale: the pairs whose paired difference says what the scale does."""
-    return [(name, name.rsplit("@clutter", 1)[0]) for name in names if "@clutter" in name]
-
-
-def _reference(reference: str | None, methods: dict) -> str:
-    """The ``--reference`` method: ``don`` by default; a given name must be a method's.
-
-    Raises:
-        OptionError: naming the methods when ``reference`` is none of them.
-    """
-    from cadon_viz.errors import OptionError
-
-    if reference is None:
-        return "don"
-    if reference not in methods:
-        raise OptionError("--reference", f"{reference!r} names no method being evaluated "
-                                         f"(they are: {', '.join(methods)})")
-    return reference
 
 
 def correspondence(
@@ -127,11 +78,11 @@ def correspondence(
     root = dataset or _dataset_root(benchmark, content.dataset)
     ds = Dataset.open(root)
     check_against_dataset(content, ds, benchmark)
-    methods = _methods(models, daisy, clutter_scales)
+    methods = load_methods(models, daisy, clutter_scales)
     if not methods:
         print("ERROR nothing to evaluate: pass --models and/or --daisy")
         return 1
-    reference = _reference(reference, methods)
+    reference = reference_name(reference, methods)
     results, metrics, paired = {}, {}, {}
     for kind in ("single_object", "multi_object"):
         res = evaluate(ds, content, methods, kind, max_pairs=max_pairs, seed=seed)
@@ -143,7 +94,7 @@ def correspondence(
             metrics[kind] = kind_metrics(errors, {n: r.metrics() for n, r in res.items()}, seed,
                                          clusters)
             paired[kind] = paired_table(errors, reference, seed=seed, clusters=clusters)
-            for scaled, base in _clutter_variants(errors):  # each scale against its model
+            for scaled, base in clutter_variants(errors):  # each scale against its model
                 if base != reference:
                     paired[kind] |= paired_table({base: errors[base], scaled: errors[scaled]},
                                                  base, seed=seed, clusters=clusters)
@@ -291,7 +242,7 @@ def tsne(
     writable_dir(out)
     ds = Dataset.open(dataset)
     panels = []
-    for name, model in _methods(models, daisy=False).items():
+    for name, model in load_methods(models, daisy=False).items():
         sample = sample_pixels(ds, model, n_images, n_pixels, seed)
         xy = embed(sample.descriptors, seed)
         panels.append((name, xy, sample))
@@ -365,11 +316,11 @@ def landing(
         at_least("--training-sequences", training_sequences, 0)
     writable_dir(out)
     ds = Dataset.open(dataset)
-    methods = _methods(models, daisy, clutter_scales)
+    methods = load_methods(models, daisy, clutter_scales)
     if not methods:
         print("ERROR nothing to evaluate: pass --models and/or --daisy")
         return 1
-    reference = _reference(reference, methods)
+    reference = reference_name(reference, methods)
     try:
         clicks, targets, frames = sample_clicks(ds, frames_per_scene, clicks_per_frame, seed,
                                                 training_sequences)
@@ -381,7 +332,7 @@ def landing(
                for name, method in methods.items()]
     summaries, paired = main_rows(results, clicks, reference, seed)  # held-out clicks
     by_name = {r.model: r for r in results}
-    for scaled, base in _clutter_variants(by_name):  # each scale against its model
+    for scaled, base in clutter_variants(by_name):  # each scale against its model
         if base != reference:
             paired |= main_rows([by_name[base], by_name[scaled]], clicks, base, seed)[1]
     splits = landing_splits(results, clicks, targets, training_objects(ds), reference, seed)
