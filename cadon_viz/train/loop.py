@@ -30,7 +30,6 @@ from cadon_viz.model.checkpoint import (
     load_checkpoint,
     non_finite,
     prune_checkpoints,
-    read_meta,
     save_checkpoint,
     step_stem,
 )
@@ -196,12 +195,13 @@ def _meta(config: TrainConfig, variant: str, dataset: Path, fingerprint: str, st
 
 
 def _resume(run_dir: Path, network, optimizer, schedule, config: TrainConfig,
-            variant: str, fingerprint: str) -> tuple[int, float | None]:
-    """The step to go on from and the training seconds already spent (0, 0.0 for a new run;
-    ``None`` for a checkpoint written before the seconds were recorded)."""
+            variant: str, fingerprint: str) -> tuple[int, float | None, dict | None]:
+    """The step to go on from, the training seconds already spent (0, 0.0 for a new run;
+    ``None`` for a checkpoint written before the seconds were recorded) and the run's
+    ``init`` record (``--init-from``; None for a new run or one without)."""
     stem = latest_checkpoint(run_dir)
     if stem is None:
-        return 0, 0.0
+        return 0, 0.0, None
     weights, meta, opt_state = load_checkpoint(stem, with_optimizer=True)
     saved = dict(meta.get("train", {}))
     saved.setdefault("network", meta.get("network", {}))  # an older run's record
@@ -220,19 +220,7 @@ def _resume(run_dir: Path, network, optimizer, schedule, config: TrainConfig,
     schedule.load_state_dict(meta["scheduler"])
     log.info("resumed from %s (step %d)", stem, meta["step"])
     seconds = meta.get("metrics", {}).get("train_seconds")
-    return int(meta["step"]), None if seconds is None else float(seconds)
-
-
-def _initial_weights(out: Path, network, config: TrainConfig) -> dict | None:
-    """What ``--init-from`` started the run from: loaded into ``network`` for a new run; for a
-    resumed one (whose checkpoint holds the weights already) read from its record."""
-    latest = latest_checkpoint(out)
-    if latest is not None:
-        return read_meta(latest).get("init")
-    init = load_initial_weights(config.init_from, network, dataclasses.asdict(config.network))
-    log.info("weights from %s (step %s), not the initialisation above", init["path"],
-             init["step"])
-    return init
+    return int(meta["step"]), None if seconds is None else float(seconds), meta.get("init")
 
 
 def _any_match(batch: Batch, info: distributed.DistInfo) -> bool:
@@ -303,9 +291,13 @@ def run_training(
         torch.manual_seed(config.seed)  # identical initialisation on every rank
         network = DenseObjectNet(config.network).to(info.device)
         optimizer, schedule = make_optimizer(network, config)
-        start, seconds_before = _resume(out, network, optimizer, schedule, config, variant,
-                                        fingerprint)
-        init = _initial_weights(out, network, config) if config.init_from else None
+        start, seconds_before, init = _resume(out, network, optimizer, schedule, config,
+                                              variant, fingerprint)
+        if config.init_from and start == 0:  # a resumed run's checkpoint holds the weights
+            init = load_initial_weights(config.init_from, network,
+                                        dataclasses.asdict(config.network))
+            log.info("weights from %s (step %s), not the initialisation above", init["path"],
+                     init["step"])
         if info.is_main:  # what a killed checkpoint write left
             for folder in (out, checkpoint_dir(out)):
                 remove_stale_temporaries(folder, before=started)
