@@ -1,9 +1,26 @@
 import sys
+import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 
 import pytest  # noqa: E402
+
+
+@pytest.fixture(scope="session", autouse=True)
+def temporary_files_in_basetemp(tmp_path_factory):
+    """Points ``tempfile`` and every subprocess (``TMPDIR``) at a folder of pytest's own.
+
+    Tests kill `generate`, `train` and the servers on purpose, and a killed process leaves
+    its temporary folder behind; here it lands in pytest's folder, which pytest removes when
+    the run passes (``tmp_path_retention_policy = "failed"`` in pyproject.toml), not in /tmp.
+    """
+    folder = tmp_path_factory.mktemp("tmp")
+    patch = pytest.MonkeyPatch()
+    patch.setenv("TMPDIR", str(folder))
+    patch.setattr(tempfile, "tempdir", str(folder))
+    yield folder
+    patch.undo()
 
 
 @pytest.fixture(scope="session")
