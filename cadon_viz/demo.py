@@ -7,6 +7,7 @@ app with the checkpoints shipped in ``checkpoints/``.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -50,6 +51,7 @@ def demo(
     seed: int = 0,
     preset: str = "demo",
     serve: bool = True,
+    clutter_scale: float = 1.0,
 ) -> int:
     """Runs the embedded default: demo data (generated once), TSDF meshes, shipped models, app.
 
@@ -61,7 +63,19 @@ def demo(
         seed: Seed of the demo dataset.
         preset: Dataset preset (demo; tiny for a quick look).
         serve: Start the browser app after preparing the data (--no-serve: prepare only).
+        clutter_scale: Describe the clutter scenes' frames at this multiple of each model's
+            training size (``cadon-viz serve --clutter-scale``): the objects there look
+            about half as large as in the captures. 1 (as trained) by default: the shipped
+            demo models do not gain from 2 (docs/quickstart.md).
+
+    Raises:
+        OptionError: naming ``--clutter-scale`` when it is not a positive number, before
+            anything is generated.
     """
+    from cadon_viz.errors import OptionError
+
+    if not (math.isfinite(clutter_scale) and clutter_scale > 0):
+        raise OptionError("--clutter-scale", f"must be a positive number, got {clutter_scale}")
     if prepare_demo(data, preset, seed):
         return 1
     models = shipped_checkpoints(checkpoints)
@@ -71,7 +85,7 @@ def demo(
     from cadon_viz.viz.commands import AppSetupError
 
     try:
-        app = start_app(data, checkpoints, host, port)
+        app = start_app(data, checkpoints, host, port, clutter_scale)
     except AppSetupError as e:
         print(f"ERROR {e}")
         return 1
@@ -80,10 +94,12 @@ def demo(
     return 0
 
 
-def start_app(data: Path, checkpoints: Path, host: str = "127.0.0.1", port: int = 8080):
-    """The app over a prepared demo dataset with the shipped checkpoints (and their graph)."""
+def start_app(data: Path, checkpoints: Path, host: str = "127.0.0.1", port: int = 8080,
+              clutter_scale: float = 1.0):
+    """The app over a prepared demo dataset with the shipped checkpoints (and their graph),
+    the clutter frames described at ``clutter_scale`` times the training size."""
     from cadon_viz.viz.commands import build_app
 
     graph = checkpoints / "graph_demo.npz"
     return build_app(data, shipped_checkpoints(checkpoints), host, port,
-                     graph=graph if graph.is_file() else None)
+                     graph=graph if graph.is_file() else None, clutter_scale=clutter_scale)

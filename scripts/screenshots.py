@@ -1,12 +1,14 @@
 """Screenshots of the demo app for docs/quickstart.md, taken in headless chromium.
 
 Usage: ``.venv/bin/python scripts/screenshots.py [--data data/demo] [--out docs/images]``.
-Starts the embedded default (demo dataset + checkpoints/), opens each panel, makes a real click
-on the Match panel's source image, and writes quickstart_{scenes,match,tsne,graph}.png, the
-same click with *Search above the table* on (quickstart_match_above_table.png), the Match
-panel's descriptor-colour view (quickstart_match_descriptors.png, full images, and
-quickstart_match_descriptors_objects.png, object-masked) and the Scenes panel's reconstruction
-in DON+Soft's descriptor colours (quickstart_scenes_descriptors.png). Also prints how long the
+Starts the embedded default (demo dataset + checkpoints/; ``--clutter-scale K`` describes the
+clutter frames at K times the training size, as `cadon-viz demo --clutter-scale K`), opens each
+panel, makes a real click on the Match panel's source image, and writes
+quickstart_{scenes,match,tsne,graph}.png, the same click with *Search above the table* on
+(quickstart_match_above_table.png), the Match panel's descriptor-colour view
+(quickstart_match_descriptors.png, full images, and quickstart_match_descriptors_objects.png,
+object-masked) and the Scenes panel's reconstruction in DON+Soft's descriptor colours
+(quickstart_scenes_descriptors.png). Also prints how long the
 app took from start to a page that answers a click, and for each model and target what the
 click's best match landed on (the dataset's instance masks, to report only).
 """
@@ -101,6 +103,8 @@ def main() -> None:
     parser.add_argument("--data", type=Path, default=REPO / "data" / "demo")
     parser.add_argument("--checkpoints", type=Path, default=REPO / "checkpoints")
     parser.add_argument("--out", type=Path, default=REPO / "docs" / "images")
+    parser.add_argument("--clutter-scale", type=float, default=1.0,
+                        help="clutter frames described at this multiple of the training size")
     args = parser.parse_args()
 
     from playwright.sync_api import sync_playwright
@@ -119,7 +123,8 @@ def main() -> None:
     t0 = time.perf_counter()
     if prepare_demo(args.data, progress=False):
         raise SystemExit("the demo dataset has problems")
-    app = start_app(args.data, args.checkpoints, port=free_port())
+    app = start_app(args.data, args.checkpoints, port=free_port(),
+                    clutter_scale=args.clutter_scale)
     args.out.mkdir(parents=True, exist_ok=True)
     try:
         with sync_playwright() as p:
