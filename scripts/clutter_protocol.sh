@@ -12,6 +12,10 @@
 # and a background margin of 2.0, as Dense Object Nets' multi-object configurations.
 # BASELINE_SEEDS: the seeds DON is trained at without clutter (default: all of SEEDS; " " for
 # none). SKIP_TRAIN=1 evaluates the runs already under RUNS.
+# CLUTTER_SCALE (2): the evaluations describe the clutter scenes' frames at this multiple of
+# the training size as well (--clutter-scales; the objects there look half as large as in the
+# captures, docs/results/clutter.md, *Object scale*), each model again as NAME@clutterK paired
+# with itself, and the reference is DON with the clutter recipe at that scale; 1: as trained.
 # Trainings, then evaluations, run LANES (2) at a time with one thread each; each job's output
 # is under $LOGS and its time is printed as it ends.
 set -euo pipefail
@@ -29,6 +33,11 @@ SEEDS=${SEEDS:-"0 1 2"}
 BASELINE_SEEDS=${BASELINE_SEEDS:-$SEEDS}
 source scripts/clutter_recipe.sh
 CLUTTER=${CLUTTER:-$CLUTTER_RECIPE}
+CLUTTER_SCALE=${CLUTTER_SCALE:-2}
+scale_args="" reference=don-clutter-d16
+if [ "$CLUTTER_SCALE" != 1 ]; then
+  scale_args="--clutter-scales $CLUTTER_SCALE" reference="don-clutter-d16@clutter$CLUTTER_SCALE"
+fi
 start=$(date +%s)
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
 export V DATA OUT BENCH GRAPH RUNS LOGS CLUTTER
@@ -69,10 +78,10 @@ models() {  # the models of seed $1 that exist
 evaluations=()
 for seed in $SEEDS; do
   evaluations+=("job correspondence-seed$seed $V/cadon-viz eval correspondence --benchmark \
-    $BENCH --reference don-clutter-d16 --out $OUT/seed$seed/correspondence \
+    $BENCH --reference $reference $scale_args --out $OUT/seed$seed/correspondence \
     --models $(models "$seed" | tr '\n' ' ')")
   evaluations+=("job landing-seed$seed $V/cadon-viz eval landing $DATA --reference \
-    don-clutter-d16 --out $OUT/seed$seed/landing --models $(models "$seed" | tr '\n' ' ')")
+    $reference $scale_args --out $OUT/seed$seed/landing --models $(models "$seed" | tr '\n' ' ')")
 done
 pool "${evaluations[@]}"
 folders=()

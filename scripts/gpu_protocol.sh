@@ -3,7 +3,9 @@
 # lr 1e-4 (decay 0.9 every 250), D = 16 (DIM), DON and DON+Soft, one seed, then the keypoint
 # benchmark and the correspondence evaluation with intervals. Prints the time each stage took.
 # Both train with the clutter recipe (scripts/clutter_recipe.sh, docs/results/clutter.md);
-# CLUTTER=" " trains as the paper does.
+# CLUTTER=" " trains as the paper does. The evaluation describes the clutter scenes' frames at
+# CLUTTER_SCALE (2) times the training size as well (each model again as NAME@clutterK, the
+# reference DON at that scale; docs/results/clutter.md, *Object scale*); 1: as trained.
 #
 #   scripts/gpu_protocol.sh                       # on a GPU machine (aimed at < 10 min)
 #   ITERATIONS=3 WIDTH=160 HEIGHT=120 BACKBONE=resnet18 scripts/gpu_protocol.sh   # CPU smoke
@@ -26,6 +28,11 @@ RESULTS=${RESULTS:-results/gpu/cb_${WIDTH}x${HEIGHT}}
 DEVICE=${DEVICE:-}
 source scripts/clutter_recipe.sh
 CLUTTER=${CLUTTER:-$CLUTTER_RECIPE}
+CLUTTER_SCALE=${CLUTTER_SCALE:-2}
+scale_args=() reference=don
+if [ "$CLUTTER_SCALE" != 1 ]; then
+  scale_args=(--clutter-scales "$CLUTTER_SCALE") reference="don@clutter$CLUTTER_SCALE"
+fi
 mkdir -p "$RESULTS"
 times="$RESULTS/times.txt"
 : > "$times"
@@ -57,5 +64,6 @@ stage train-don-soft "$V/cadon-viz" train "$DATA" --variant don-soft --out "$RUN
 stage benchmark "$V/cadon-viz" benchmark "$DATA" --out "$RESULTS/keypoints.json" \
   --frames-per-scene 4
 stage eval "$V/cadon-viz" eval correspondence --benchmark "$RESULTS/keypoints.json" \
-  --models "$RUNS/don" "$RUNS/don-soft" --reference don --out "$RESULTS/correspondence"
+  --models "$RUNS/don" "$RUNS/don-soft" --reference "$reference" "${scale_args[@]}" \
+  --out "$RESULTS/correspondence"
 echo "total $(( $(date +%s) - t0 )) s" | tee -a "$times"

@@ -5,8 +5,10 @@
 # objects of other training sequences pasted over both images, background margin 2.0; it moves
 # clicks off the background on both object sets there; CLUTTER=" " trains without), their
 # benchmark on the demo's clutter scenes with intervals and the paired difference, where clicks
-# land, and the fp16 checkpoints with model cards. About 35 minutes
-# on 2 cores (the two trainings side by side).
+# land, and the fp16 checkpoints with model cards. The evaluations describe the clutter scenes'
+# frames at 2x the training size as well (--clutter-scales 2, each model again as
+# NAME@clutter2; `cadon-viz demo --clutter-scale 2` serves them so). About 35 minutes on 2
+# cores (the two trainings side by side).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 V=${VENV:-.venv}/bin
@@ -25,10 +27,10 @@ $V/cadon-viz train data/demo --variant don-soft --out runs/demo/don-soft-d16 $re
 wait
 $V/cadon-viz benchmark data/demo --out results/demo/keypoints.json --frames-per-scene 4
 $V/cadon-viz eval correspondence --benchmark results/demo/keypoints.json \
-  --models runs/demo/don-d16 runs/demo/don-soft-d16 --daisy --reference don-d16 \
-  --out results/demo/correspondence
+  --models runs/demo/don-d16 runs/demo/don-soft-d16 --daisy --reference don-d16@clutter2 \
+  --clutter-scales 2 --out results/demo/correspondence
 $V/cadon-viz eval landing data/demo --models runs/demo/don-d16 runs/demo/don-soft-d16 --daisy \
-  --reference don-d16 --out results/demo/landing
+  --reference don-d16@clutter2 --clutter-scales 2 --out results/demo/landing
 how="trained on a CPU on the demo generator (cadon-viz generate --preset demo --seed 0, \
 160x120): resnet18 from random weights (no ImageNet here), D=16, 1,000 steps, lr 1e-3, batch 1, \
 seed 0, the recipe of docs/results/report.md, with clutter options: ${clutter_note:-none}. \
