@@ -112,9 +112,8 @@ def plot(table: dict, path: Path) -> None:
                     ax.plot(xs, ys, marker="o", color=colour,
                             linestyle="-" if "@" in curve else "--",
                             label=curve if seed == seeds[0] else None)
-            ax.set_title(f"{name}: {kind.replace('_', '-')} pairs")
-            ax.set_xlabel("training steps")
-            ax.set_ylabel("fraction within 0.05 of the diagonal")
+            ax.set(title=f"{name}: {kind.replace('_', '-')} pairs", xlabel="training steps",
+                   ylabel="fraction within 0.05 of the diagonal")
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7)
     fig.tight_layout()
