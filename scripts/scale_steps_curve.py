@@ -3,10 +3,12 @@
     .venv/bin/python scripts/scale_steps_curve.py --out docs/results/clutter/scale/steps \
         --curves dilated-160 --runs cans-books:0=docs/results/clutter/scale/cans-books/seed0 ...
 
-Each ``SET:SEED=FOLDER`` is searched for ``*/correspondence/metrics.json`` (written by
-``cadon-viz eval correspondence``); every method named ``VARIANT:NET-SIZE-STEPS`` (for
-example ``don-soft:dilated-160-4000``) or the same with ``@clutterK`` is a point of the
-curve of ``VARIANT:NET-SIZE`` (``@clutterK``) at ``STEPS``. A method evaluated in several
+Each ``SET:SEED=FOLDER`` is one evaluation's folder (``FOLDER/correspondence/metrics.json``,
+written by ``cadon-viz eval correspondence``) or a folder of them, searched for
+``*/correspondence/metrics.json``; a run named again adds its folder's figures. Every
+method named ``VARIANT:NET-SIZE-STEPS`` (for example ``don-soft:dilated-160-4000``) or the
+same with ``@clutterK`` is a point of the curve of ``VARIANT:NET-SIZE`` (``@clutterK``) at
+``STEPS``. A method evaluated in several
 folders of one run is scored on the same pairs there, so the first figure found is kept.
 Writes ``OUT/curve.md`` (a table per set: the fraction of multi-object pairs under 0.05 and
 the single-object fraction per seed, with the mean over seeds), ``OUT/curve.png`` (both
@@ -54,9 +56,11 @@ def collect(runs: list[tuple[str, int, Path]], keep: str = "") -> dict:
     curves whose name ``keep`` (a regular expression) finds."""
     table: dict = {}
     for name, seed, folder in runs:
-        files = sorted(folder.glob("*/correspondence/metrics.json"))
+        one = folder / "correspondence" / "metrics.json"  # one evaluation's folder
+        files = [one] if one.is_file() else sorted(folder.glob("*/correspondence/metrics.json"))
         if not files:
-            raise SystemExit(f"{folder}: no */correspondence/metrics.json")
+            raise SystemExit(f"{folder}: no correspondence/metrics.json or "
+                             f"*/correspondence/metrics.json")
         for path in files:
             for (curve, steps), figures in points(json.loads(path.read_text())).items():
                 if not re.search(keep, curve):

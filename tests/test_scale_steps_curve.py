@@ -49,7 +49,22 @@ def test_curve_keeps_the_first_figure_of_a_method_and_means_over_seeds(tmp_path)
 
 
 def test_a_folder_without_evaluations_or_a_bad_run_is_named(tmp_path):
-    with pytest.raises(SystemExit, match="no \\*/correspondence"):
+    with pytest.raises(SystemExit, match="no correspondence/metrics.json or"):
         curve.main(["--out", str(tmp_path / "o"), "--runs", f"cb:0={tmp_path}"])
     with pytest.raises(SystemExit, match="SET:SEED=FOLDER"):
         curve.main(["--out", str(tmp_path / "o"), "--runs", "cb0"])
+
+
+def test_a_run_may_name_one_evaluation_and_again_another(tmp_path):
+    _metrics(tmp_path / "s2" / "new", {"don:dilated-160-4000@clutter2": (0.25, 0.5)})
+    _metrics(tmp_path / "s2" / "old", {"don:dilated-160-1000@clutter2": (0.1, 0.4)})
+    _metrics(tmp_path / "s3", {"don:dilated-160-1000@clutter2": (0.2, 0.3)})
+    assert curve.main(["--out", str(tmp_path / "out"), "--runs",
+                       f"cb:2={tmp_path / 's2' / 'new'}", f"cb:3={tmp_path / 's3'}",
+                       f"cb:3={tmp_path / 's2'}"]) == 0
+    table = json.loads((tmp_path / "out" / "curve.json").read_text())
+    assert table["cb"]["don:dilated-160@clutter2"]["4000"] == {
+        "2": {"multi_object": 0.25, "single_object": 0.5},
+        "3": {"multi_object": 0.25, "single_object": 0.5}}
+    assert table["cb"]["don:dilated-160@clutter2"]["1000"] == {  # s2/old is not seed 2's
+        "3": {"multi_object": 0.2, "single_object": 0.3}}
