@@ -8,8 +8,8 @@ written by ``cadon-viz eval correspondence``) or a folder of them, searched for
 ``*/correspondence/metrics.json``; a run named again adds its folder's figures. Every
 method named ``VARIANT:NET-SIZE-STEPS`` (for example ``don-soft:dilated-160-4000``) or the
 same with ``@clutterK`` is a point of the curve of ``VARIANT:NET-SIZE`` (``@clutterK``) at
-``STEPS``. A method evaluated in several
-folders of one run is scored on the same pairs there, so the first figure found is kept.
+``STEPS``. A method evaluated in several folders of one run is scored on the same pairs
+there, so the first figure found is kept.
 Writes ``OUT/curve.md`` (a table per set: the fraction of multi-object pairs under 0.05 and
 the single-object fraction per seed, with the mean over seeds), ``OUT/curve.png`` (both
 fractions against steps, a line per seed) and ``OUT/curve.json``. The last stdout line is JSON.
