@@ -1,20 +1,22 @@
 #!/usr/bin/env bash
 # How checkpoints/ was made: the demo dataset, DON and DON+Soft trained on a CPU with the
-# recipe of docs/results/report.md (ResNet-18 from random weights, 1,000 steps at lr 1e-3,
-# batch 1, D = 16) and the clutter recipe of docs/results/clutter.md (half of the pairs with
+# recipe of docs/results/report.md (ResNet-18 from random weights, lr 1e-3, batch 1, D = 16)
+# for 4,000 steps (ITERATIONS; docs/results/clutter.md, Object scale, item 4: DON+Soft is
+# still rising at 4,000 steps, DON stops at about 4,000) and the clutter recipe of docs/results/clutter.md (half of the pairs with
 # objects of other training sequences pasted over both images, background margin 2.0; it moves
 # clicks off the background on both object sets there; CLUTTER=" " trains without), their
 # benchmark on the demo's clutter scenes with intervals and the paired difference, where clicks
 # land, and the fp16 checkpoints with model cards. The evaluations describe the clutter scenes'
 # frames at 2x the training size as well (--clutter-scales 2, each model again as
-# NAME@clutter2; `cadon-viz demo --clutter-scale 2` serves them so). About 35 minutes on 2
-# cores (the two trainings side by side).
+# NAME@clutter2; `cadon-viz demo --clutter-scale 2` serves them so). About 90 minutes on 2
+# cores (the two trainings side by side; 1,000 steps took about 35).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 V=${VENV:-.venv}/bin
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
+ITERATIONS=${ITERATIONS:-4000}
 recipe="--lr 1e-3 --network.backbone resnet18 --network.no-imagenet --no-progress \
-  --checkpoint-every 250 --iterations 1000 --network.descriptor-dim 16 --seed 0"
+  --checkpoint-every 1000 --iterations $ITERATIONS --network.descriptor-dim 16 --seed 0"
 source scripts/clutter_recipe.sh
 CLUTTER=${CLUTTER:-$CLUTTER_RECIPE}
 recipe="$recipe $CLUTTER"
@@ -32,7 +34,7 @@ $V/cadon-viz eval correspondence --benchmark results/demo/keypoints.json \
 $V/cadon-viz eval landing data/demo --models runs/demo/don-d16 runs/demo/don-soft-d16 --daisy \
   --reference don-d16@clutter2 --clutter-scales 2 --out results/demo/landing
 how="trained on a CPU on the demo generator (cadon-viz generate --preset demo --seed 0, \
-160x120): resnet18 from random weights (no ImageNet here), D=16, 1,000 steps, lr 1e-3, batch 1, \
+160x120): resnet18 from random weights (no ImageNet here), D=16, $ITERATIONS steps, lr 1e-3, batch 1, \
 seed 0, the recipe of docs/results/report.md, with clutter options: ${clutter_note:-none}. \
 Made by scripts/ship_demo.sh."
 $V/cadon-viz ship runs/demo/don-d16 --out checkpoints/don_demo \
