@@ -51,7 +51,7 @@ def demo(
     seed: int = 0,
     preset: str = "demo",
     serve: bool = True,
-    clutter_scale: float = 1.0,
+    clutter_scale: float = 2.0,
 ) -> int:
     """Runs the embedded default: demo data (generated once), TSDF meshes, shipped models, app.
 
@@ -65,8 +65,9 @@ def demo(
         serve: Start the browser app after preparing the data (--no-serve: prepare only).
         clutter_scale: Describe the clutter scenes' frames at this multiple of each model's
             training size (``cadon-viz serve --clutter-scale``): the objects there look
-            about half as large as in the captures. 1 (as trained) by default: the shipped
-            demo models do not gain from 2 (docs/quickstart.md).
+            about half as large as in the captures. 2 by default: the shipped DON+Soft's
+            clicks land on the clicked category more often so (docs/quickstart.md); 1
+            describes them as trained.
 
     Raises:
         OptionError: naming ``--clutter-scale`` when it is not a positive number, before
@@ -95,7 +96,7 @@ def demo(
 
 
 def start_app(data: Path, checkpoints: Path, host: str = "127.0.0.1", port: int = 8080,
-              clutter_scale: float = 1.0):
+              clutter_scale: float = 2.0):
     """The app over a prepared demo dataset with the shipped checkpoints (and their graph),
     the clutter frames described at ``clutter_scale`` times the training size."""
     from cadon_viz.viz.commands import build_app
