@@ -123,4 +123,8 @@ def label_main(args: Sequence[str] | None = None) -> Any:
 
 
 if __name__ == "__main__":
-    main()
+    # `python -m cadon_viz.cli` runs this file as __main__, a second copy of the module: the
+    # command line must be kept in cadon_viz.cli, where the commands' invocation() reads it
+    from cadon_viz import cli as _cli
+
+    _cli.main()
