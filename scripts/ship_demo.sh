@@ -1,15 +1,16 @@
 #!/usr/bin/env bash
 # How checkpoints/ was made: the demo dataset, DON and DON+Soft trained on a CPU with the
 # recipe of docs/results/report.md (ResNet-18 from random weights, lr 1e-3, batch 1, D = 16)
-# for 4,000 steps (ITERATIONS; docs/results/clutter.md, Object scale, item 4: DON+Soft is
-# still rising at 4,000 steps, DON stops at about 4,000) and the clutter recipe of docs/results/clutter.md (half of the pairs with
-# objects of other training sequences pasted over both images, background margin 2.0; it moves
-# clicks off the background on both object sets there; CLUTTER=" " trains without), their
+# for 4,000 steps (ITERATIONS; docs/results/clutter.md, Object scale, items 4-5: there DON's
+# and DON+Soft's clutter figures stop rising at about 4,000) and the clutter recipe of
+# docs/results/clutter.md (half of the pairs with objects of other training sequences pasted
+# over both images, background margin 2.0; it moves clicks off the background on both object
+# sets there; CLUTTER=" " trains without), their
 # benchmark on the demo's clutter scenes with intervals and the paired difference, where clicks
 # land, and the fp16 checkpoints with model cards. The evaluations describe the clutter scenes'
 # frames at 2x the training size as well (--clutter-scales 2, each model again as
-# NAME@clutter2; `cadon-viz demo --clutter-scale 2` serves them so). About 90 minutes on 2
-# cores (the two trainings side by side; 1,000 steps took about 35).
+# NAME@clutter2; `cadon-viz demo` serves them so). 34 minutes on the 2-core machine of the
+# shipped run (the two trainings side by side); earlier machines ran at about half the speed.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 V=${VENV:-.venv}/bin
