@@ -11,6 +11,9 @@ import math
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+# The clutter frames' scale the demo serves by default: its objects look about half as large in
+# clutter as in the captures, and the shipped DON+Soft's clicks gain from 2 (docs/quickstart.md)
+DEMO_CLUTTER_SCALE = 2.0
 
 
 def shipped_checkpoints(folder: Path) -> list[Path]:
@@ -51,7 +54,7 @@ def demo(
     seed: int = 0,
     preset: str = "demo",
     serve: bool = True,
-    clutter_scale: float = 2.0,
+    clutter_scale: float = DEMO_CLUTTER_SCALE,
 ) -> int:
     """Runs the embedded default: demo data (generated once), TSDF meshes, shipped models, app.
 
@@ -96,7 +99,7 @@ def demo(
 
 
 def start_app(data: Path, checkpoints: Path, host: str = "127.0.0.1", port: int = 8080,
-              clutter_scale: float = 2.0):
+              clutter_scale: float = DEMO_CLUTTER_SCALE):
     """The app over a prepared demo dataset with the shipped checkpoints (and their graph),
     the clutter frames described at ``clutter_scale`` times the training size."""
     from cadon_viz.viz.commands import build_app

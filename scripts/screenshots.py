@@ -1,9 +1,10 @@
 """Screenshots of the demo app for docs/quickstart.md, taken in headless chromium.
 
 Usage: ``.venv/bin/python scripts/screenshots.py [--data data/demo] [--out docs/images]``.
-Starts the embedded default (demo dataset + checkpoints/, the clutter frames described at 2x
-the training size; ``--clutter-scale K`` takes K, as `cadon-viz demo --clutter-scale K`),
-opens each panel, makes a real click on the Match panel's source image, and writes
+Starts the embedded default (demo dataset + checkpoints/, the clutter frames described at the
+demo's scale, 2x the training size; ``--clutter-scale K`` takes K, as
+`cadon-viz demo --clutter-scale K`), opens each panel, makes a real click on the Match
+panel's source image, and writes
 quickstart_{scenes,match,tsne,graph}.png, the same click with *Search above the table* on
 (quickstart_match_above_table.png), the Match panel's descriptor-colour view
 (quickstart_match_descriptors.png, full images, and quickstart_match_descriptors_objects.png,
@@ -99,11 +100,13 @@ def shoot_scene_descriptors(page, session, out: Path) -> None:
 
 
 def main() -> None:
+    from cadon_viz.demo import DEMO_CLUTTER_SCALE
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", type=Path, default=REPO / "data" / "demo")
     parser.add_argument("--checkpoints", type=Path, default=REPO / "checkpoints")
     parser.add_argument("--out", type=Path, default=REPO / "docs" / "images")
-    parser.add_argument("--clutter-scale", type=float, default=2.0,
+    parser.add_argument("--clutter-scale", type=float, default=DEMO_CLUTTER_SCALE,
                         help="clutter frames described at this multiple of the training size")
     args = parser.parse_args()
 

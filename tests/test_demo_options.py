@@ -15,7 +15,8 @@ def test_a_bad_clutter_scale_is_refused_before_the_data_is_made(tmp_path, bad):
     assert not (tmp_path / "demo").exists()
 
 
-@pytest.mark.parametrize("given, expected", [((), 2.0), ((1.0,), 1.0), ((1.5,), 1.5)])
+@pytest.mark.parametrize("given, expected",
+                         [((), demo_module.DEMO_CLUTTER_SCALE), ((1.0,), 1.0), ((1.5,), 1.5)])
 def test_the_demo_app_describes_clutter_at_the_given_scale(tmp_path, monkeypatch, given,
                                                           expected):
     import cadon_viz.viz.commands as commands
