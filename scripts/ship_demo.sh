@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # How checkpoints/ was made: the demo dataset, DON and DON+Soft trained on a CPU with the
 # recipe of docs/results/report.md (ResNet-18 from random weights, lr 1e-3, batch 1, D = 16)
-# for 4,000 steps (ITERATIONS; docs/results/clutter.md, Object scale, items 4-5: there DON's
-# and DON+Soft's clutter figures stop rising at about 4,000) and the clutter recipe of
+# for 4,000 steps (ITERATIONS; docs/results/clutter.md, Object scale, items 4-5: on cans-books
+# DON's and DON+Soft's clutter figures stop rising at about 4,000) and the clutter recipe of
 # docs/results/clutter.md (half of the pairs with objects of other training sequences pasted
 # over both images, background margin 2.0; it moves clicks off the background on both object
 # sets there; CLUTTER=" " trains without), their
