@@ -131,3 +131,38 @@ def test_the_command_pairs_each_clutter_scale_with_its_model(benchmark, tmp_path
         "don - DAISY", "don@clutter2 - DAISY", "don@clutter2 - don"}
     same = metrics["paired"]["single_object"]["don@clutter2 - don"]["under_0.05"]
     assert same["difference"] == 0.0  # single-object frames are described as before
+
+
+def test_the_object_context_search_keeps_exact_matches_and_describes_as_its_model(benchmark):
+    from cadon_viz.eval.methods import WithContext
+    from cadon_viz.model.context import ObjectContext
+
+    class ExactCounting(Counting):
+        def describe_clutter(self, images):
+            self.calls["clutter"] += 1
+            return ColourIsNormal().describe(images)
+
+    dataset, content = benchmark
+    counting = ExactCounting()
+    method = WithContext(counting, ObjectContext(weight=2.0))
+    for kind in ("single_object", "multi_object"):
+        res = evaluate(dataset, content, {"m+context": method}, kind, progress=False)
+        assert res["m+context"].metrics()["under_0.05"] == 1.0
+    assert counting.calls["clutter"] == 3  # its model's clutter rule, through the wrapper
+
+
+def test_the_object_context_changes_clutter_targets_only(benchmark, monkeypatch):
+    import cadon_viz.eval.correspondence as correspondence
+    from cadon_viz.eval.methods import WithContext
+    from cadon_viz.model.context import ObjectContext
+
+    def nowhere(*args, **kwargs):
+        return 0, 0  # a context match that is always wrong
+
+    monkeypatch.setattr(correspondence, "context_match", nowhere)
+    dataset, content = benchmark
+    method = {"m+context": WithContext(ColourIsNormal(), ObjectContext(weight=2.0))}
+    single = evaluate(dataset, content, method, "single_object", progress=False)
+    multi = evaluate(dataset, content, method, "multi_object", progress=False)
+    assert single["m+context"].metrics()["under_0.02"] == 1.0  # the plain best match
+    assert multi["m+context"].metrics()["under_0.05"] < 1.0  # the context's answer

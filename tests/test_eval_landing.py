@@ -23,6 +23,7 @@ from cadon_viz.eval.landing import (
     paired_rate_difference,
     sample_clicks,
 )
+from cadon_viz.model.context import ObjectContext
 
 CAN = ObjectInfo(1, "can_00", "can")
 OBJECTS = {1: CAN, 2: ObjectInfo(2, "can_01", "can"), 3: ObjectInfo(3, "book_00", "book"),
@@ -94,6 +95,9 @@ def test_a_describer_that_copies_the_truth_lands_on_the_clicked_instance(tiny_si
         return cache.setdefault(digest, torch.from_numpy(desc)[None])
 
     result = landing(describe, "truth", clicks, targets, frames)
+    with_context = landing(describe, "truth+context", clicks, targets, frames,
+                           context=ObjectContext(weight=2.0))
+    np.testing.assert_array_equal(with_context.outcomes >= 0, result.outcomes >= 0)
     scored = result.outcomes[result.outcomes >= 0]
     assert scored.size > 0
     for i, c in enumerate(clicks):
@@ -105,6 +109,7 @@ def test_a_describer_that_copies_the_truth_lands_on_the_clicked_instance(tiny_si
             visible = {t.objects[k].object for k in np.unique(t.instance_mask) if k in t.objects}
             if c.clicked.object in visible:
                 assert OUTCOMES[code] == "same_instance"
+                assert OUTCOMES[with_context.outcomes[i, j]] == "same_instance"
 
 
 def test_landing_command_writes_table_json_and_plot(tiny_sim, tmp_path, capsys):
@@ -119,11 +124,14 @@ def test_landing_command_writes_table_json_and_plot(tiny_sim, tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         main(["eval", "landing", str(tiny_sim), "--models", str(tmp_path / "don"), "--daisy",
               "--out", str(out), "--frames-per-scene", "1", "--clicks-per-frame", "2",
-              "--clutter-scales", "2", "--reference", "DAISY"])
+              "--clutter-scales", "2", "--reference", "DAISY", "--object-context", "2"])
     assert e.value.code == 0
     data = json.loads((out / "landing.json").read_text())
-    assert set(data["models"]) == {"don", "don@clutter2", "DAISY"}
-    assert set(data["paired"]) == {"don - DAISY", "don@clutter2 - DAISY", "don@clutter2 - don"}
+    plain = {"don", "don@clutter2"}
+    assert set(data["models"]) == plain | {f"{n}+context" for n in plain} | {"DAISY"}
+    assert set(data["paired"]) == (
+        {f"{n} - DAISY" for n in data["models"] if n != "DAISY"}
+        | {"don@clutter2 - don", "don+context - don", "don@clutter2+context - don@clutter2"})
     assert (out / "landing.png").stat().st_size > 0
     assert "| DAISY |" in (out / "landing.md").read_text()
     assert (out / "command.txt").read_text().startswith("cadon-viz eval landing")
@@ -134,6 +142,18 @@ def test_a_bad_clutter_scale_is_refused_by_name(tiny_sim, tmp_path, capsys):
         main(["eval", "landing", str(tiny_sim), "--daisy", "--out", str(tmp_path / "l"),
               "--clutter-scales", "0"])
     assert e.value.code != 0 and "--clutter-scales" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("option, value", [("--object-context", "-1"),
+                                           ("--context-radius", "0"),
+                                           ("--context-radius", "0.8")])
+def test_bad_object_context_settings_are_refused_by_name(tiny_sim, tmp_path, capsys,
+                                                          option, value):
+    with pytest.raises(SystemExit) as e:
+        main(["eval", "landing", str(tiny_sim), "--daisy", "--out", str(tmp_path / "l"),
+              "--object-context", "1", option, value])
+    assert e.value.code != 0 and option in capsys.readouterr().out
+    assert not (tmp_path / "l" / "landing.json").exists()
 
 
 def test_landing_without_clutter_names_the_dataset(tmp_path, capsys):

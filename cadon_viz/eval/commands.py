@@ -7,7 +7,12 @@ from pathlib import Path
 
 import tyro
 
-from cadon_viz.eval.methods import clutter_variants, load_methods, reference_name
+from cadon_viz.eval.methods import (
+    clutter_variants,
+    load_methods,
+    object_context_option,
+    reference_name,
+)
 
 
 def _record(out: Path) -> None:
@@ -28,6 +33,8 @@ def correspondence(
     reference: str | None = None,
     seed: int = 0,
     clutter_scales: tuple[float, ...] = (),
+    object_context: float = 0.0,
+    context_radius: float = 0.0375,
 ) -> int:
     """Best-match keypoint errors of each model (and DAISY): CDF figure and metrics JSON.
 
@@ -53,6 +60,13 @@ def correspondence(
             (objects in clutter look about half as large as in the single-object captures:
             ``scripts/object_scale.py``); a query-time setting, the plain model stays the
             figure. Each is paired with its plain model too (``NAME@clutterK - NAME``).
+        object_context: Evaluate every model (and scale) again as ``NAME+context``, its
+            matches in clutter frames searched with the object context at this weight
+            (:mod:`cadon_viz.model.context`: the clicked object's pixels from the query
+            frame's depth, no labels; single-object targets keep the plain best match);
+            0: not. Each is paired with its plain search.
+        context_radius: Half-width of the object context's window, as a fraction of the
+            image diagonal.
     """
     import json
 
@@ -78,7 +92,8 @@ def correspondence(
     root = dataset or _dataset_root(benchmark, content.dataset)
     ds = Dataset.open(root)
     check_against_dataset(content, ds, benchmark)
-    methods = load_methods(models, daisy, clutter_scales)
+    methods = load_methods(models, daisy, clutter_scales,
+                           object_context_option(object_context, context_radius))
     if not methods:
         print("ERROR nothing to evaluate: pass --models and/or --daisy")
         return 1
@@ -265,6 +280,8 @@ def landing(
     seed: int = 0,
     training_sequences: int | None = None,
     clutter_scales: tuple[float, ...] = (),
+    object_context: float = 0.0,
+    context_radius: float = 0.0375,
 ) -> int:
     """Where a click lands: the object under each best match in the clutter scenes.
 
@@ -293,6 +310,13 @@ def landing(
             (objects in clutter look about half as large as in the single-object captures:
             ``scripts/object_scale.py``); a query-time setting, the plain model stays the
             figure. Each is paired with its plain model too (``NAME@clutterK - NAME``).
+        object_context: Evaluate every model (and scale) again as ``NAME+context``, its
+            matches in clutter frames searched with the object context at this weight
+            (:mod:`cadon_viz.model.context`: the clicked object's pixels from the query
+            frame's depth, no labels; single-object targets keep the plain best match);
+            0: not. Each is paired with its plain search.
+        context_radius: Half-width of the object context's window, as a fraction of the
+            image diagonal.
     """
     import json
 
@@ -316,7 +340,8 @@ def landing(
         at_least("--training-sequences", training_sequences, 0)
     writable_dir(out)
     ds = Dataset.open(dataset)
-    methods = load_methods(models, daisy, clutter_scales)
+    methods = load_methods(models, daisy, clutter_scales,
+                           object_context_option(object_context, context_radius))
     if not methods:
         print("ERROR nothing to evaluate: pass --models and/or --daisy")
         return 1
@@ -328,7 +353,8 @@ def landing(
         raise UserError(str(e)) from None
     results = [land(method.describe, name, clicks, targets, frames,
                     progress=lambda xs, n=name: tqdm(xs, desc=n, unit="frame"),
-                    describe_clutter=getattr(method, "describe_clutter", None))
+                    describe_clutter=getattr(method, "describe_clutter", None),
+                    context=getattr(method, "context", None))
                for name, method in methods.items()]
     summaries, paired = main_rows(results, clicks, reference, seed)  # held-out clicks
     by_name = {r.model: r for r in results}

@@ -2,7 +2,8 @@
 
 For every evaluation pair (see :mod:`cadon_viz.eval.pairs`) each method
 describes the query and the target image, takes the query keypoint's
-descriptor and finds its best match by L2 over the *whole* target image. The
+descriptor and finds its best match by L2 over the *whole* target image (in clutter
+frames, for a method that carries an object context, by :mod:`cadon_viz.model.context`). The
 error is the pixel distance to the nearest acceptable answer over the image
 diagonal; where depth is present, the 3D distance between the matched and the
 true surface points is recorded too. DON's measures of each pair (the fraction of false
@@ -21,12 +22,20 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from cadon_viz.data.foreground import foreground_mask
 from cadon_viz.data.keypoints import KeypointFile
 from cadon_viz.data.scene import Dataset, Frame
 from cadon_viz.eval.measures import pair_measures
 from cadon_viz.eval.metrics import summarise
 from cadon_viz.eval.pairs import EvalPair, evaluation_pairs, pair_error
-from cadon_viz.model.query import best_match, pixel_to_world
+from cadon_viz.model.context import (
+    ObjectContext,
+    context_image,
+    context_match,
+    likeness_image,
+    object_descriptors,
+)
+from cadon_viz.model.query import best_match, pixel_to_world, squared_distance_image
 from cadon_viz.model.scale import describe_as
 
 
@@ -109,6 +118,34 @@ def _frame_lookup(dataset: Dataset, content: KeypointFile) -> Callable[[int], Fr
     return frame_of
 
 
+class _ContextCache:
+    """The object context of a (query image, target image): the query frame's object
+    descriptors (above the table of its depth) kept per query image, the context image of
+    the last target."""
+
+    def __init__(self, context: ObjectContext, frame_of: Callable[[int], Frame],
+                 describe: Callable[[int], torch.Tensor]):
+        self.context, self.frame_of, self.describe = context, frame_of, describe
+        self.objects: dict[int, torch.Tensor] = {}
+        self.last: tuple[tuple[int, int], np.ndarray] | None = None
+
+    def match(self, query_image: int, uv: tuple[int, int], target_image: int) -> tuple[int, int]:
+        """The object context match of the query image's pixel ``uv`` in the target."""
+        source, target = self.describe(query_image), self.describe(target_image)
+        if query_image not in self.objects:
+            frame = self.frame_of(query_image)
+            mask = foreground_mask(np.asarray(frame.depth()), frame.K)
+            self.objects[query_image] = object_descriptors(
+                source, mask if mask.any() else np.ones_like(mask), self.context.samples,
+                self.context.seed)
+        if self.last is None or self.last[0] != (query_image, target_image):
+            like = likeness_image(target, self.objects[query_image])
+            radius = self.context.radius_px(*target.shape[1:])
+            self.last = ((query_image, target_image), context_image(like, radius))
+        squared = squared_distance_image(source[:, uv[1], uv[0]], target).numpy()
+        return context_match(squared, self.last[1], self.context.weight)
+
+
 def evaluate(
     dataset: Dataset,
     content: KeypointFile,
@@ -126,6 +163,8 @@ def evaluate(
     for name, describer in methods.items():
         cache = _DescriptorCache(frame_of, describer,
                                  lambda image_id: kinds[image_id] == "multi_object")
+        context = getattr(describer, "context", None)
+        contexts = None if context is None else _ContextCache(context, frame_of, cache)
         errors, errors_3d, measures = [], [], []
         masks: dict[int, np.ndarray | None] = {}
         it: Iterable[EvalPair] = pairs
@@ -134,7 +173,11 @@ def evaluate(
         for pair in it:
             query_desc = cache(pair.query_image)
             u, v = (int(round(c)) for c in pair.query_uv)
-            (mu, mv), _ = best_match(query_desc[:, v, u], cache(pair.target_image))
+            if contexts is not None and kinds[pair.target_image] == "multi_object":
+                # the object context search, a setting for clutter frames as the scale is
+                mu, mv = contexts.match(pair.query_image, (u, v), pair.target_image)
+            else:
+                (mu, mv), _ = best_match(query_desc[:, v, u], cache(pair.target_image))
             target = frame_of(pair.target_image)
             if pair.target_image not in masks:
                 masks[pair.target_image] = object_mask(target)

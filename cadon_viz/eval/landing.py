@@ -20,6 +20,13 @@ import torch
 
 from cadon_viz.data.foreground import foreground_mask
 from cadon_viz.data.scene import Dataset, Frame, ObjectInfo, Scene, evenly_spaced
+from cadon_viz.model.context import (
+    ObjectContext,
+    context_image,
+    context_match,
+    likeness_image,
+    object_descriptors,
+)
 from cadon_viz.model.query import descriptor_at, squared_distance_image
 
 OUTCOMES = ("same_instance", "same_category", "other_category", "distractor", "background")
@@ -269,8 +276,8 @@ def nearest_pixel(squared: torch.Tensor, region: np.ndarray | None = None
 def landing(describe: Callable[[np.ndarray], torch.Tensor], name: str, clicks: list[Click],
             targets: list[Target], frames: Mapping[tuple[str, int], Frame],
             progress: Callable[[Iterable], Iterable] = iter,
-            describe_clutter: Callable[[np.ndarray], torch.Tensor] | None = None
-            ) -> LandingResult:
+            describe_clutter: Callable[[np.ndarray], torch.Tensor] | None = None,
+            context: ObjectContext | None = None) -> LandingResult:
     """Matches every click into every target of its category and sorts where it landed,
     for the search over the whole target, over its object pixels (instance mask > 0) and
     over the pixels above the support plane of its depth (no ground truth).
@@ -281,6 +288,8 @@ def landing(describe: Callable[[np.ndarray], torch.Tensor], name: str, clicks: l
         clicks, targets, frames: As :func:`sample_clicks` returns them.
         progress: Wraps the loop over source frames (e.g. a tqdm).
         describe_clutter: Describes the targets (clutter frames) instead of ``describe``.
+        context: Search with the object context (:mod:`cadon_viz.model.context`), the
+            clicked object's pixels taken above the table plane of the source frame's depth.
     """
     def desc(key, by=describe):
         return by(frames[key].rgb())[0].float().cpu()
@@ -297,6 +306,8 @@ def landing(describe: Callable[[np.ndarray], torch.Tensor], name: str, clicks: l
         by_source.setdefault((c.scene, c.frame), []).append(i)
     for key in progress(list(by_source)):
         source = desc(key)
+        contexts = (None if context is None else
+                    _contexts(source, frames[key], target_desc, context))
         for i in by_source[key]:
             click = clicks[i]
             query = descriptor_at(source, click.uv)
@@ -306,12 +317,25 @@ def landing(describe: Callable[[np.ndarray], torch.Tensor], name: str, clicks: l
                 squared = squared_distance_image(query, target_desc[j])
                 for codes, region in ((out, None), (masked, on_objects[j]),
                                       (foreground, above_table[j])):
-                    uv = nearest_pixel(squared, region)
+                    uv = (nearest_pixel(squared, region) if contexts is None else
+                          context_match(squared.numpy(), contexts[j], context.weight,
+                                        region))
                     if uv is not None:
                         landed = outcome(target.instance_mask[uv[1], uv[0]], target.objects,
                                          click.clicked)
                         codes[i, j] = OUTCOMES.index(landed)
     return LandingResult(name, out, masked, foreground)
+
+
+def _contexts(source: torch.Tensor, frame: Frame, target_desc: Sequence[torch.Tensor],
+              context: ObjectContext) -> list[np.ndarray]:
+    """The context image of every target for the object above the table of one source frame
+    (all of the frame's pixels with depth when no table is found)."""
+    mask = foreground_mask(np.asarray(frame.depth()), frame.K)
+    objects = object_descriptors(source, mask if mask.any() else np.ones_like(mask),
+                                 context.samples, context.seed)
+    return [context_image(likeness_image(desc, objects), context.radius_px(*desc.shape[1:]))
+            for desc in target_desc]
 
 
 def paired_table(results: Sequence[LandingResult], reference: str,

@@ -1,17 +1,49 @@
 """The methods an evaluation command compares: models by their table names (each again per
-clutter scale), DAISY, and the ``--reference`` among them."""
+clutter scale and with the object context search), DAISY, and the ``--reference`` among
+them."""
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
+
+from cadon_viz.model.context import ObjectContext
+
+CONTEXT_SUFFIX = "+context"
+"""Added to a method's name for the same descriptors searched with the object context."""
+
+
+@dataclass(frozen=True)
+class WithContext:
+    """A describer whose matches are searched with the object context
+    (:mod:`cadon_viz.model.context`); its descriptors are ``describer``'s.
+
+    Attributes:
+        describer: The method's describer (``describe``, and ``describe_clutter`` if any).
+        context: The search's settings.
+    """
+
+    describer: Any
+    context: ObjectContext
+
+    def describe(self, images):
+        return self.describer.describe(images)
+
+    def __getattr__(self, name: str):  # describe_clutter where the describer has one
+        if name == "describe_clutter":
+            return self.describer.describe_clutter
+        raise AttributeError(name)
 
 
 def load_methods(models: tuple[Path, ...], daisy: bool,
-                 clutter_scales: tuple[float, ...] = ()) -> dict:
+                 clutter_scales: tuple[float, ...] = (),
+                 context: ObjectContext | None = None) -> dict:
     """The models to evaluate by their table names, each model again as ``NAME@clutterK``
     for every factor ``K`` of ``clutter_scales`` (its clutter frames described at ``K``
-    times its training size), DAISY last if asked for."""
+    times its training size), and every one of those again as ``NAME+context`` with the
+    object context search when ``context`` is given; DAISY last if asked for."""
     from cadon_viz.errors import OptionError
     from cadon_viz.eval.daisy import Daisy
     from cadon_viz.model.checkpoint import model_name
@@ -30,15 +62,38 @@ def load_methods(models: tuple[Path, ...], daisy: bool,
         for factor in clutter_scales:
             methods[f"{name}@clutter{factor:g}"] = ByFrameKind(methods[name],
                                                                AtScale(model, factor))
+    if context is not None:
+        methods |= {f"{name}{CONTEXT_SUFFIX}": WithContext(method, context)
+                    for name, method in list(methods.items())}
     if daisy:
         methods["DAISY"] = Daisy()
     return methods
 
 
+def object_context_option(weight: float, radius: float) -> ObjectContext | None:
+    """The ``--object-context``/``--context-radius`` options as settings (None for weight 0).
+
+    Raises:
+        OptionError: naming the option that is out of range.
+    """
+    from cadon_viz.errors import OptionError
+
+    if not (math.isfinite(weight) and weight >= 0):
+        raise OptionError("--object-context", f"must be a number >= 0 (0: off), got {weight}")
+    if not (math.isfinite(radius) and 0 < radius <= 0.5):
+        raise OptionError("--context-radius", f"must lie in (0, 0.5] of the image diagonal, "
+                                              f"got {radius}")
+    return ObjectContext(weight=weight, radius=radius) if weight > 0 else None
+
+
 def clutter_variants(names) -> list[tuple[str, str]]:
     """``(NAME@clutterK, NAME)`` for each method that :func:`load_methods` added for a clutter
-    scale: the pairs whose paired difference says what the scale does."""
-    return [(name, name.rsplit("@clutter", 1)[0]) for name in names if "@clutter" in name]
+    scale, and ``(NAME+context, NAME)`` for each it added for the object context: the pairs
+    whose paired difference says what the setting does."""
+    pairs = [(name, name.removesuffix(CONTEXT_SUFFIX)) for name in names
+             if name.endswith(CONTEXT_SUFFIX)]
+    return pairs + [(name, name.rsplit("@clutter", 1)[0]) for name in names
+                    if "@clutter" in name and not name.endswith(CONTEXT_SUFFIX)]
 
 
 def reference_name(reference: str | None, methods: dict) -> str:
