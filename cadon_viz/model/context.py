@@ -87,7 +87,7 @@ def object_descriptors(descriptors: torch.Tensor, mask: np.ndarray, samples: int
 
 
 def likeness_image(target: torch.Tensor, objects: torch.Tensor,
-                   chunk: int = 16384) -> np.ndarray:
+                   chunk: int = 1024) -> np.ndarray:
     """``float32 (H, W)``: each pixel's squared distance to the nearest of ``(N, D)`` object
     descriptors, for a ``(D, H, W)`` target (``chunk`` pixels at a time)."""
     dim, height, width = target.shape
