@@ -52,7 +52,7 @@ def frame_label(key: FrameKey) -> str:
     return f"{key[0]} / {key[1]:06d}"
 
 
-class _LRU:
+class LRU:
     """A small thread-safe LRU map that computes missing values once."""
 
     def __init__(self, capacity: int):
@@ -92,7 +92,7 @@ class FrameCache:
 
     def __init__(self, dataset: Dataset, capacity: int = 256):
         self.dataset = dataset
-        self._lru = _LRU(capacity)
+        self._lru = LRU(capacity)
 
     def get(self, key: FrameKey) -> FrameRecord:
         def load() -> FrameRecord:
@@ -120,12 +120,12 @@ class DescriptorCache:
                  index_capacity: int = 16):
         self.frames = frames
         self.models = {m.name: m for m in models}
-        self._lru = _LRU(capacity)
-        self._indices = _LRU(index_capacity)  # about 8 (D + 1) bytes a pixel each
-        self._above_table = _LRU(index_capacity)  # the same over the pixels above the table
-        self._table_masks = _LRU(index_capacity)  # per frame, shared by every model
-        self._colours = _LRU(capacity)
-        self._mesh_colours = _LRU(16)
+        self._lru = LRU(capacity)
+        self._indices = LRU(index_capacity)  # about 8 (D + 1) bytes a pixel each
+        self._above_table = LRU(index_capacity)  # the same over the pixels above the table
+        self._table_masks = LRU(index_capacity)  # per frame, shared by every model
+        self._colours = LRU(capacity)
+        self._mesh_colours = LRU(16)
         self.projections = ProjectionStore(frames.dataset, models)
         self.computed = 0  # network runs so far, for tests
 

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 from cadon_viz.data.scene import Dataset
 from cadon_viz.viz.cache import DescriptorCache, FrameCache, FrameKey
 from cadon_viz.viz.models import NamedModel
+from cadon_viz.viz.object_context import ContextImages
 
 if TYPE_CHECKING:
     from cadon_viz.recon.tsdf import Mesh
@@ -34,6 +35,7 @@ class AppContext:
         descriptors: Descriptor images per (frame, model).
         graph: The similarity graph, if one was given.
         rerun: Where what the app shows is also logged, if asked.
+        contexts: The object context search's images (the Match panel's option).
     """
 
     dataset: Dataset
@@ -46,6 +48,7 @@ class AppContext:
     _mesh_lock: threading.Lock = field(default_factory=threading.Lock)
     tsne_results: dict[str, Any] = field(default_factory=dict)
     tsne_lock: threading.Lock = field(default_factory=threading.Lock)
+    contexts: ContextImages | None = None
 
     @staticmethod
     def create(
@@ -53,7 +56,9 @@ class AppContext:
         rerun: RerunLog | None = None,
     ) -> AppContext:
         frames = FrameCache(dataset)
-        return AppContext(dataset, models, frames, DescriptorCache(frames, models), graph, rerun)
+        descriptors = DescriptorCache(frames, models)
+        return AppContext(dataset, models, frames, descriptors, graph, rerun,
+                          contexts=ContextImages(frames, descriptors))
 
     def frame_keys(self) -> list[FrameKey]:
         """Every frame of the dataset as ``(scene, index)``."""

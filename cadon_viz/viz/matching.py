@@ -12,7 +12,13 @@ from functools import cached_property
 import numpy as np
 import torch
 
-from cadon_viz.model.query import best_match, distance_image, pixel_to_world
+from cadon_viz.model.context import context_match
+from cadon_viz.model.query import (
+    best_match,
+    distance_image,
+    pixel_to_world,
+    squared_distance_image,
+)
 from cadon_viz.viz.cache import FrameRecord, RegionIndex
 from cadon_viz.viz.colours import heat_colours
 from cadon_viz.viz.drawing import blend, draw_marker
@@ -73,6 +79,7 @@ def match_one(
     heat_desc: torch.Tensor | None = None,
     marker_colour: tuple[int, int, int] = (0, 255, 0),
     index=None,
+    context: tuple[np.ndarray, float] | None = None,
 ) -> MatchResult:
     """Best match, heatmap colours and grasp point of one (target, model) pair.
 
@@ -91,10 +98,21 @@ def match_one(
             the best match (exact; among equally near pixels it may pick another one
             than a scan would), or a :class:`cadon_viz.viz.cache.RegionIndex` to search
             some pixels only (an empty region falls back to the whole image).
+        context: Optional ``(context image, weight)`` of the object context search
+            (:mod:`cadon_viz.model.context`); it takes the place of ``index``'s search, within
+            the index's region when that is a :class:`RegionIndex`.
     """
     if isinstance(index, RegionIndex):
         index = None if index.tree is None else index
-    if index is None:
+    if context is not None:
+        squared = squared_distance_image(query, target_desc).numpy()
+        region = None
+        if isinstance(index, RegionIndex):  # the search above the table, with the context
+            region = np.zeros(squared.shape, bool)
+            region.flat[index.flat] = True
+        uv = context_match(squared, *context, region=region)
+        dist = float(np.sqrt(squared[uv[1], uv[0]]))
+    elif index is None:
         uv, dist = best_match(query, target_desc)
     elif isinstance(index, RegionIndex):
         uv, dist = nearest_in_region(index, query)

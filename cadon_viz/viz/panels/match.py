@@ -77,6 +77,10 @@ class MatchPanel(Panel):
                 "Search above the table", False,
                 hint="Match only pixels standing above the table plane found in the "
                      "target's depth (no labels): clicks stay off the background.")
+            self.context_checkbox = client.gui.add_checkbox(
+                "Object context in clutter", False,
+                hint="In clutter targets, prefer matches whose neighbourhood looks like the "
+                     "source's object (seen above its table, no labels).")
             self.targets_md = client.gui.add_markdown("")
             self.result_md = client.gui.add_markdown("Click a pixel of the source image.")
             self._pictures_folder = client.gui.add_folder("Match pictures")
@@ -104,8 +108,8 @@ class MatchPanel(Panel):
         self.view_dropdown.on_update(lambda _: self.set_view(
             by_view_label[self.view_dropdown.value]))
         self.masked_checkbox.on_update(lambda _: self.set_view(self.view))
-        self.above_table_checkbox.on_update(
-            lambda _: self.last_pixel is not None and self.click(self.last_pixel))
+        for option in (self.above_table_checkbox, self.context_checkbox):
+            option.on_update(lambda _: self.last_pixel is not None and self.click(self.last_pixel))
         self.source_dropdown.value = frame_label(self.source)
         self.target_dropdown.value = frame_label(self.targets[0])
         self.source_dropdown.on_update(lambda _: self.set_source(self._key(
@@ -324,12 +328,17 @@ class MatchPanel(Panel):
                 index = (ctx.descriptors.peek_above_table_index(key, m.name)
                          if self.above_table_checkbox.value else None)
                 jobs.append((i, j, m, query, rec, desc, ctx.descriptors.peek_small(key, m.name),
-                             index or ctx.descriptors.peek_index(key, m.name)))
+                             index or ctx.descriptors.peek_index(key, m.name), key))
+        use_context = self.context_checkbox.value and ctx.contexts is not None
 
         def run(job):
-            i, j, m, query, rec, desc, small, index = job
+            i, j, m, query, rec, desc, small, index, key = job
+            context = None
+            if use_context and ctx.contexts.is_clutter(key):
+                image = ctx.contexts.get(self.source, key, m.name)
+                context = None if image is None else (image, ctx.contexts.settings.weight)
             res = match_one(m.name, query, rec, desc, pixel, m.kernel, heat_desc=small,
-                            marker_colour=marker_colour(j), index=index)
+                            marker_colour=marker_colour(j), index=index, context=context)
             if self.view == "descriptors":
                 return res, ""  # the descriptor rows are drawn in _show
             return res, self._pictures[(i, m.name)].html(res, self.view == "heatmap")
