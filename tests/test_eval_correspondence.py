@@ -131,6 +131,16 @@ def test_the_command_pairs_each_clutter_scale_with_its_model(benchmark, tmp_path
         "don - DAISY", "don@clutter2 - DAISY", "don@clutter2 - don"}
     same = metrics["paired"]["single_object"]["don@clutter2 - don"]["under_0.05"]
     assert same["difference"] == 0.0  # single-object frames are described as before
+    with pytest.raises(SystemExit) as e:  # and with the object context: NAME+context
+        main(["eval", "correspondence", "--benchmark", str(tmp_path / "keypoints.json"),
+              "--dataset", str(dataset.root), "--models", str(tmp_path / "don"),
+              "--object-context", "4", "--out", str(tmp_path / "ctx")])
+    assert e.value.code == 0
+    metrics = json.loads((tmp_path / "ctx" / "metrics.json").read_text())
+    assert set(metrics["multi_object"]) == {"don", "don+context"}
+    assert set(metrics["paired"]["multi_object"]) == {"don+context - don"}
+    same = metrics["paired"]["single_object"]["don+context - don"]["under_0.05"]
+    assert same["difference"] == 0.0  # single-object targets keep the plain best match
 
 
 def test_the_object_context_search_keeps_exact_matches_and_describes_as_its_model(benchmark):
