@@ -16,6 +16,9 @@
 # the training size as well (--clutter-scales; the objects there look half as large as in the
 # captures, docs/results/clutter.md, *Object scale*), each model again as NAME@clutterK paired
 # with itself, and the reference is DON with the clutter recipe at that scale; 1: as trained.
+# OBJECT_CONTEXT (4): every model (and scale) again as NAME+context, its clutter matches
+# searched with the object context at that weight, paired with its plain search
+# (docs/results/clutter.md, *Query-time object context*); 0: not.
 # Trainings, then evaluations, run LANES (2) at a time with one thread each; each job's output
 # is under $LOGS and its time is printed as it ends.
 set -euo pipefail
@@ -34,9 +37,10 @@ BASELINE_SEEDS=${BASELINE_SEEDS:-$SEEDS}
 source scripts/clutter_recipe.sh
 CLUTTER=${CLUTTER:-$CLUTTER_RECIPE}
 CLUTTER_SCALE=${CLUTTER_SCALE:-2}
-scale_args="" reference=don-clutter-d16
+OBJECT_CONTEXT=${OBJECT_CONTEXT:-4}
+scale_args="--object-context $OBJECT_CONTEXT" reference=don-clutter-d16
 if [ "$CLUTTER_SCALE" != 1 ]; then
-  scale_args="--clutter-scales $CLUTTER_SCALE" reference="don-clutter-d16@clutter$CLUTTER_SCALE"
+  scale_args+=" --clutter-scales $CLUTTER_SCALE" reference="don-clutter-d16@clutter$CLUTTER_SCALE"
 fi
 start=$(date +%s)
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}

@@ -6,6 +6,8 @@
 # CLUTTER=" " trains as the paper does. The evaluation describes the clutter scenes' frames at
 # CLUTTER_SCALE (2) times the training size as well (each model again as NAME@clutterK, the
 # reference DON at that scale; docs/results/clutter.md, *Object scale*); 1: as trained.
+# OBJECT_CONTEXT (4): every model again as NAME+context, its clutter matches searched with the
+# object context at that weight (docs/results/clutter.md, *Query-time object context*); 0: not.
 #
 #   scripts/gpu_protocol.sh                       # on a GPU machine (aimed at < 10 min)
 #   ITERATIONS=3 WIDTH=160 HEIGHT=120 BACKBONE=resnet18 scripts/gpu_protocol.sh   # CPU smoke
@@ -29,9 +31,10 @@ DEVICE=${DEVICE:-}
 source scripts/clutter_recipe.sh
 CLUTTER=${CLUTTER:-$CLUTTER_RECIPE}
 CLUTTER_SCALE=${CLUTTER_SCALE:-2}
-scale_args=() reference=don
+OBJECT_CONTEXT=${OBJECT_CONTEXT:-4}
+scale_args=(--object-context "$OBJECT_CONTEXT") reference=don
 if [ "$CLUTTER_SCALE" != 1 ]; then
-  scale_args=(--clutter-scales "$CLUTTER_SCALE") reference="don@clutter$CLUTTER_SCALE"
+  scale_args+=(--clutter-scales "$CLUTTER_SCALE") reference="don@clutter$CLUTTER_SCALE"
 fi
 mkdir -p "$RESULTS"
 times="$RESULTS/times.txt"
