@@ -39,10 +39,10 @@ from cadon_viz.eval.methods import load_methods
 from cadon_viz.eval.pairs import evaluation_pairs, pair_error
 from cadon_viz.model.context import (
     ObjectContext,
+    clicked_object,
     context_image,
     context_match,
     likeness_image,
-    object_descriptors,
 )
 from cadon_viz.model.scale import describe_as
 
@@ -51,9 +51,7 @@ PLAIN = (0.0, 0.0)
 
 def object_set(desc: torch.Tensor, frame, settings: ObjectContext) -> torch.Tensor:
     """The frame's object descriptors above its table (all pixels with no table found)."""
-    mask = foreground_mask(np.asarray(frame.depth()), frame.K)
-    return object_descriptors(desc, mask if mask.any() else np.ones_like(mask),
-                              settings.samples, settings.seed)
+    return clicked_object(desc, foreground_mask(np.asarray(frame.depth()), frame.K), settings)
 
 
 def contexts(target: torch.Tensor, objects: torch.Tensor, radii: list[float]) -> dict:

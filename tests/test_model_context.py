@@ -8,10 +8,12 @@ import torch
 
 from cadon_viz.model.context import (
     ObjectContext,
+    clicked_object,
     context_image,
     context_match,
     likeness_image,
     object_descriptors,
+    target_context,
 )
 from cadon_viz.model.query import best_match, squared_distance_image
 
@@ -38,6 +40,27 @@ def test_object_descriptors_sample_the_mask_only_and_follow_the_seed():
         object_descriptors(image, np.zeros((4, 5), bool), 4)
     with pytest.raises(ValueError, match="does not match"):
         object_descriptors(image, np.ones((3, 5), bool), 4)
+
+
+def test_clicked_object_samples_above_the_table_or_everything_without_one():
+    image = torch.arange(2 * 4 * 5, dtype=torch.float32).reshape(2, 4, 5)
+    settings = ObjectContext(samples=3, seed=2)
+    above = np.zeros((4, 5), bool)
+    above[0, :2] = True  # two pixels: both are taken
+    got = clicked_object(image, above, settings)
+    assert {tuple(r) for r in got.tolist()} == {tuple(image[:, 0, u].tolist()) for u in (0, 1)}
+    none = clicked_object(image, np.zeros((4, 5), bool), settings)  # no table: any pixel
+    assert torch.equal(none, object_descriptors(image, np.ones((4, 5), bool), 3, seed=2))
+
+
+def test_target_context_uses_the_settings_window():
+    g = torch.Generator().manual_seed(4)
+    target, objects = torch.randn(3, 30, 40, generator=g), torch.randn(5, 3, generator=g)
+    settings = ObjectContext(radius=0.1)  # 5 px on a 50 px diagonal
+    want = context_image(likeness_image(target, objects), 5)
+    np.testing.assert_allclose(target_context(target, objects, settings), want, rtol=1e-6)
+    narrow = target_context(target, objects, ObjectContext(radius=0.02))
+    assert not np.allclose(narrow, want)
 
 
 def test_weight_zero_is_the_plain_best_match():

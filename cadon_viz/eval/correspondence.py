@@ -30,10 +30,9 @@ from cadon_viz.eval.metrics import summarise
 from cadon_viz.eval.pairs import EvalPair, evaluation_pairs, pair_error
 from cadon_viz.model.context import (
     ObjectContext,
-    context_image,
+    clicked_object,
     context_match,
-    likeness_image,
-    object_descriptors,
+    target_context,
 )
 from cadon_viz.model.query import best_match, pixel_to_world, squared_distance_image
 from cadon_viz.model.scale import describe_as
@@ -134,14 +133,11 @@ class _ContextCache:
         source, target = self.describe(query_image), self.describe(target_image)
         if query_image not in self.objects:
             frame = self.frame_of(query_image)
-            mask = foreground_mask(np.asarray(frame.depth()), frame.K)
-            self.objects[query_image] = object_descriptors(
-                source, mask if mask.any() else np.ones_like(mask), self.context.samples,
-                self.context.seed)
+            self.objects[query_image] = clicked_object(
+                source, foreground_mask(np.asarray(frame.depth()), frame.K), self.context)
         if self.last is None or self.last[0] != (query_image, target_image):
-            like = likeness_image(target, self.objects[query_image])
-            radius = self.context.radius_px(*target.shape[1:])
-            self.last = ((query_image, target_image), context_image(like, radius))
+            image = target_context(target, self.objects[query_image], self.context)
+            self.last = ((query_image, target_image), image)
         squared = squared_distance_image(source[:, uv[1], uv[0]], target).numpy()
         return context_match(squared, self.last[1], self.context.weight)
 

@@ -22,10 +22,9 @@ from cadon_viz.data.foreground import foreground_mask
 from cadon_viz.data.scene import Dataset, Frame, ObjectInfo, Scene, evenly_spaced
 from cadon_viz.model.context import (
     ObjectContext,
-    context_image,
+    clicked_object,
     context_match,
-    likeness_image,
-    object_descriptors,
+    target_context,
 )
 from cadon_viz.model.query import descriptor_at, squared_distance_image
 
@@ -331,11 +330,9 @@ def _contexts(source: torch.Tensor, frame: Frame, target_desc: Sequence[torch.Te
               context: ObjectContext) -> list[np.ndarray]:
     """The context image of every target for the object above the table of one source frame
     (all of the frame's pixels with depth when no table is found)."""
-    mask = foreground_mask(np.asarray(frame.depth()), frame.K)
-    objects = object_descriptors(source, mask if mask.any() else np.ones_like(mask),
-                                 context.samples, context.seed)
-    return [context_image(likeness_image(desc, objects), context.radius_px(*desc.shape[1:]))
-            for desc in target_desc]
+    objects = clicked_object(source, foreground_mask(np.asarray(frame.depth()), frame.K),
+                             context)
+    return [target_context(desc, objects, context) for desc in target_desc]
 
 
 def paired_table(results: Sequence[LandingResult], reference: str,

@@ -86,6 +86,24 @@ def object_descriptors(descriptors: torch.Tensor, mask: np.ndarray, samples: int
     return descriptors[:, rows[pick], cols[pick]].T.float().contiguous()
 
 
+def clicked_object(descriptors: torch.Tensor, above_table: np.ndarray,
+                   context: ObjectContext) -> torch.Tensor:
+    """``float (N, D)``: the clicked object's descriptors, a seeded sample of a ``(D, H, W)``
+    source image's pixels above its table (``bool (H, W)``; every pixel when none stands
+    above it, as when the frame shows no table)."""
+    mask = np.asarray(above_table, dtype=bool)
+    return object_descriptors(descriptors, mask if mask.any() else np.ones_like(mask),
+                              context.samples, context.seed)
+
+
+def target_context(target: torch.Tensor, objects: torch.Tensor,
+                   context: ObjectContext) -> np.ndarray:
+    """``float32 (H, W)``: the :func:`context_image` of a ``(D, H, W)`` target for the
+    clicked object's ``(N, D)`` descriptors, at the settings' window."""
+    radius = context.radius_px(*target.shape[1:])
+    return context_image(likeness_image(target, objects), radius)
+
+
 def likeness_image(target: torch.Tensor, objects: torch.Tensor,
                    chunk: int = 1024) -> np.ndarray:
     """``float32 (H, W)``: each pixel's squared distance to the nearest of ``(N, D)`` object

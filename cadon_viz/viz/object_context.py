@@ -14,9 +14,8 @@ import torch
 
 from cadon_viz.model.context import (
     ObjectContext,
-    context_image,
-    likeness_image,
-    object_descriptors,
+    clicked_object,
+    target_context,
 )
 from cadon_viz.viz.cache import LRU, DescriptorCache, FrameCache, FrameKey, above_table
 
@@ -49,13 +48,10 @@ class ContextImages:
             return None
 
         def objects() -> torch.Tensor:
-            mask = above_table(record)
-            return object_descriptors(source_desc, mask if mask.any() else np.ones_like(mask),
-                                      self.settings.samples, self.settings.seed)
+            return clicked_object(source_desc, above_table(record), self.settings)
 
         def image() -> np.ndarray:
             found = self._objects.get_or_compute((source, model), objects)
-            radius = self.settings.radius_px(*target_desc.shape[1:])
-            return context_image(likeness_image(target_desc, found), radius)
+            return target_context(target_desc, found, self.settings)
 
         return self._images.get_or_compute((source, target, model), image)
