@@ -278,3 +278,13 @@ def test_don_hard_on_a_given_graph_trains_its_projection_on_the_frame_features(s
     np.testing.assert_array_equal(loaded.features.sequence, built.features.sequence)
     fewer = dataclasses.replace(SMALL.class_aware, max_frames=2)
     assert training_graph(scenes, fewer, tmp_path / "g.npz", 0, features=True).features is None
+
+
+def test_the_progress_bars_match_count_is_the_losss_for_the_class_aware_samplers(spheres):
+    from cadon_viz.train.loop import _match_count
+
+    for sampler in (SoftSampler(context(spheres), ground_truth_negatives),
+                    HardSampler(context(spheres), ground_truth_classes)):
+        batch = sampler.sample(0, step_random(0, 0, 0, torch.device("cpu")))
+        matches = [t for t in batch.terms if t.kind == "match"]
+        assert matches and _match_count(batch) == sum(len(t) for t in matches) > 0

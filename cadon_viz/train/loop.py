@@ -223,9 +223,14 @@ def _resume(run_dir: Path, network, optimizer, schedule, config: TrainConfig,
     return int(meta["step"]), None if seconds is None else float(seconds), meta.get("init")
 
 
+def _match_count(batch: Batch) -> int:
+    """Match pairs in this process's batch (every variant's, as the loss sees them)."""
+    return sum(len(term) for term in batch.terms if term.kind in ("match", "softmax"))
+
+
 def _any_match(batch: Batch, info: distributed.DistInfo) -> bool:
     """Whether any process's batch holds a match pair (every rank gets the same answer)."""
-    count = sum(len(term) for term in batch.terms if term.kind in ("match", "softmax"))
+    count = _match_count(batch)
     total = distributed.mean_over_ranks(torch.tensor(float(count), device=info.device), info)
     return float(total) > 0
 
@@ -346,7 +351,7 @@ def run_training(
                 values = {"total": mean} | {k: float(v) for k, v in parts.items()}
                 values["lr"] = schedule.get_last_lr()[0]
                 logger.scalars(done, values)
-                bar.set_postfix(loss=f"{mean:.4f}", matches=batch.info.get("num_matches", 0))
+                bar.set_postfix(loss=f"{mean:.4f}", matches=_match_count(batch))
             if done % config.image_log_every == 0 or done == 1:
                 logger.images(done, batch.images, descriptors, batch.terms[0])
             bar.update(1)
