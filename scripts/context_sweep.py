@@ -70,13 +70,20 @@ def pick(squared: np.ndarray, images: dict, setting: tuple[float, float]) -> tup
 
 def main(dataset: Path, benchmark: Path, model: Path, weights: list[float],
          radii: list[float], out: Path = Path("results/context_sweep"),
-         clutter_scale: float = 2.0, max_pairs: int = 2000, seed: int = 0) -> None:
-    """Scores every (weight, radius); see the module docstring."""
+         clutter_scale: float = 2.0, max_pairs: int = 2000, seed: int = 0,
+         versus: tuple[float, float] = (ObjectContext().weight, ObjectContext().radius)) -> None:
+    """Scores every (weight, radius); see the module docstring.
+
+    Args:
+        versus: A (weight, radius) every setting is also paired with (the default search's
+            when it is among the settings).
+    """
     torch.set_grad_enabled(False)
     ds = Dataset.open(dataset)
     methods = load_methods((model,), False, (clutter_scale,) if clutter_scale != 1 else ())
     name, method = list(methods.items())[-1]
     settings = [PLAIN] + [(w, r) for w in weights for r in radii]
+    versus = tuple(versus) if tuple(versus) in settings else None
     base = ObjectContext()
 
     clicks, targets, frames = sample_clicks(ds, 4, 10, seed, 0)
@@ -152,17 +159,30 @@ def main(dataset: Path, benchmark: Path, model: Path, weights: list[float],
             "multi_object_paired": paired_differences(np.asarray(errors[PLAIN]), e, seed=seed,
                                                       clusters=clusters)["under_0.05"],
         }
+        if versus is not None:
+            rows[f"weight {s[0]:g}, radius {s[1]:g}"] |= {
+                "clicks_versus": paired_rate_difference(hits[s], hits[versus], totals,
+                                                        seed=seed),
+                "multi_object_versus": paired_differences(
+                    np.asarray(errors[versus]), e, seed=seed, clusters=clusters)["under_0.05"],
+            }
+    tag = "" if versus is None else f"W {versus[0]:g}, r {versus[1]:g}"
+    extra = "" if versus is None else f" clicks - {tag} [95%] | multi-object - {tag} [95%] |"
     lines = [f"{name}: {int((totals > 0).sum())} clicks, {len(pairs)} multi-object pairs",
              "", "| weight | radius (of the diagonal) | clicks on the clicked category [95%] | "
-             "- plain [95%] | background | multi-object < 0.05 | - plain [95%] |",
-             "|---|---|---|---|---|---|---|"]
+             "- plain [95%] | background | multi-object < 0.05 | - plain [95%] |" + extra,
+             "|---|---|---|---|---|---|---|" + ("---|---|" if versus else "")]
+
+    def diff(d: dict) -> str:
+        return f"{d['difference']:+.3f} [{d['low']:+.3f}, {d['high']:+.3f}]"
+
     for r in rows.values():
-        c, m = r["clicks_paired"], r["multi_object_paired"]
         lines.append(f"| {r['weight']:g} | {r['radius']:g} | {r['clicks']:.3f} "
                      f"[{r['clicks_ci95'][0]:.3f}, {r['clicks_ci95'][1]:.3f}] | "
-                     f"{c['difference']:+.3f} [{c['low']:+.3f}, {c['high']:+.3f}] | "
-                     f"{r['background']:.3f} | {r['multi_object']:.3f} | "
-                     f"{m['difference']:+.3f} [{m['low']:+.3f}, {m['high']:+.3f}] |")
+                     f"{diff(r['clicks_paired'])} | {r['background']:.3f} | "
+                     f"{r['multi_object']:.3f} | {diff(r['multi_object_paired'])} |"
+                     + ("" if versus is None else f" {diff(r['clicks_versus'])} | "
+                        f"{diff(r['multi_object_versus'])} |"))
     out.mkdir(parents=True, exist_ok=True)
     (out / "sweep.md").write_text("\n".join(lines) + "\n")
     (out / "sweep.json").write_text(json.dumps({"model": name, "rows": rows}, indent=1) + "\n")
