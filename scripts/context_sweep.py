@@ -68,6 +68,7 @@ def pick(squared: np.ndarray, images: dict, setting: tuple[float, float]) -> tup
     return context_match(squared, images[radius] if weight else squared, weight)
 
 
+@torch.no_grad()
 def main(dataset: Path, benchmark: Path, model: Path, weights: list[float],
          radii: list[float], out: Path = Path("results/context_sweep"),
          clutter_scale: float = 2.0, max_pairs: int = 2000, seed: int = 0,
@@ -78,7 +79,6 @@ def main(dataset: Path, benchmark: Path, model: Path, weights: list[float],
         versus: A (weight, radius) every setting is also paired with (the default search's
             when it is among the settings).
     """
-    torch.set_grad_enabled(False)
     ds = Dataset.open(dataset)
     methods = load_methods((model,), False, (clutter_scale,) if clutter_scale != 1 else ())
     name, method = list(methods.items())[-1]

@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 
 import pytest
+import torch
 
 from cadon_viz.cli import main
 
@@ -61,3 +62,7 @@ def test_without_the_default_among_the_settings_there_is_no_versus_pairing(
     rows = json.loads((tmp_path / "sweep.json").read_text())["rows"]
     assert all("clicks_versus" not in r for r in rows.values())
     assert " - W " not in (tmp_path / "sweep.md").read_text()
+
+
+def test_the_sweep_leaves_gradients_on_for_what_runs_after_it():
+    assert torch.is_grad_enabled()  # main runs under no_grad, not by switching it off
