@@ -40,7 +40,7 @@ def test_the_sweep_pairs_every_setting_with_the_plain_and_the_default_search(
     model, keypoints = model_and_keypoints
     out = tmp_path / "sweep"
     sweep.main(tiny_sim, keypoints, model, weights=[4.0], radii=[0.0175, 0.0375], out=out,
-               max_pairs=40)
+               max_pairs=40, versus=(4.0, 0.0375))
     rows = json.loads((out / "sweep.json").read_text())["rows"]
     assert set(rows) == {"weight 0, radius 0", "weight 4, radius 0.0175",
                          "weight 4, radius 0.0375"}

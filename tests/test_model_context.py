@@ -109,7 +109,8 @@ def test_context_image_is_a_window_mean():
 
 
 def test_settings_are_checked():
-    assert ObjectContext().radius_px(240, 320) == 15
+    assert ObjectContext().radius_px(240, 320) == 7  # 0.0175 of a 400 px diagonal
+    assert ObjectContext(radius=0.0375).radius_px(240, 320) == 15
     assert ObjectContext(radius=0.001).radius_px(12, 16) == 1
     for bad in ({"weight": -1.0}, {"weight": float("nan")}, {"radius": 0.0},
                 {"radius": 0.9}, {"samples": 0}):

@@ -34,7 +34,7 @@ def correspondence(
     seed: int = 0,
     clutter_scales: tuple[float, ...] = (),
     object_context: float = 0.0,
-    context_radius: float = 0.0375,
+    context_radius: float = 0.0175,
 ) -> int:
     """Best-match keypoint errors of each model (and DAISY): CDF figure and metrics JSON.
 
@@ -281,7 +281,7 @@ def landing(
     training_sequences: int | None = None,
     clutter_scales: tuple[float, ...] = (),
     object_context: float = 0.0,
-    context_radius: float = 0.0375,
+    context_radius: float = 0.0175,
 ) -> int:
     """Where a click lands: the object under each best match in the clutter scenes.
 

@@ -41,14 +41,15 @@ class ObjectContext:
         weight: Weight of the context against the query's squared distance (0: the plain
             best match).
         radius: Half-width of the context's window as a fraction of the image diagonal (a
-            window of ``2 r + 1`` pixels, ``r = radius * diagonal``, at least 1; 15 pixels
-            at 320x240).
+            window of ``2 r + 1`` pixels, ``r = radius * diagonal``, at least 1; 7 pixels
+            at 320x240: the window that gains on both object sets of
+            docs/results/clutter.md, where 0.0375 loses on one).
         samples: Object pixels sampled from the source image (seeded).
         seed: Seed of that sample.
     """
 
     weight: float = 4.0
-    radius: float = 0.0375
+    radius: float = 0.0175
     samples: int = 512
     seed: int = 0
 
