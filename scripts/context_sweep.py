@@ -10,7 +10,8 @@ it, so the settings are compared on the same clicks and pairs. Clutter frames ar
 at ``--clutter-scale`` times the training size. For each (weight, radius): the clicks on the
 clicked category with their 95% interval over clicks, the paired difference to the plain
 search, the background share, and the multi-object pairs within 0.05 with the paired
-difference (intervals over query keypoints). Writes OUT/sweep.md and OUT/sweep.json; the last
+difference (intervals over query keypoints). ``--min-window`` also scores each weight with
+every pixel's smallest context over the radii (radius "min"; -1 in the JSON). Writes OUT/sweep.md and OUT/sweep.json; the last
 line printed is the JSON.
 """
 
@@ -47,6 +48,11 @@ from cadon_viz.model.context import (
 from cadon_viz.model.scale import describe_as
 
 PLAIN = (0.0, 0.0)
+MIN_WINDOW = -1.0  # the radius of a setting whose context is the smallest over every window
+
+
+def radius_label(radius: float) -> str:
+    return "min" if radius == MIN_WINDOW else f"{radius:g}"
 
 
 def object_set(desc: torch.Tensor, frame, settings: ObjectContext) -> torch.Tensor:
@@ -55,11 +61,14 @@ def object_set(desc: torch.Tensor, frame, settings: ObjectContext) -> torch.Tens
 
 
 def contexts(target: torch.Tensor, objects: torch.Tensor, radii: list[float]) -> dict:
-    """Radius -> context image of one target (one likeness image for all)."""
+    """Radius -> context image of one target (one likeness image for all); MIN_WINDOW -> each
+    pixel's smallest context over the radii."""
     like = likeness_image(target, objects)
     height, width = target.shape[1:]
-    return {r: context_image(like, ObjectContext(radius=r).radius_px(height, width))
-            for r in radii}
+    images = {r: context_image(like, ObjectContext(radius=r).radius_px(height, width))
+              for r in radii}
+    images[MIN_WINDOW] = np.minimum.reduce(list(images.values()))
+    return images
 
 
 def pick(squared: np.ndarray, images: dict, setting: tuple[float, float]) -> tuple[int, int]:
@@ -72,17 +81,22 @@ def pick(squared: np.ndarray, images: dict, setting: tuple[float, float]) -> tup
 def main(dataset: Path, benchmark: Path, model: Path, weights: list[float],
          radii: list[float], out: Path = Path("results/context_sweep"),
          clutter_scale: float = 2.0, max_pairs: int = 2000, seed: int = 0,
-         versus: tuple[float, float] = (ObjectContext().weight, ObjectContext().radius)) -> None:
+         versus: tuple[float, float] = (ObjectContext().weight, ObjectContext().radius),
+         min_window: bool = False) -> None:
     """Scores every (weight, radius); see the module docstring.
 
     Args:
         versus: A (weight, radius) every setting is also paired with (the default search's
             when it is among the settings).
+        min_window: Also score each weight with every pixel's smallest context over the
+            radii (radius "min": a wide window where the target's object is large, a narrow
+            one where it is small).
     """
     ds = Dataset.open(dataset)
     methods = load_methods((model,), False, (clutter_scale,) if clutter_scale != 1 else ())
     name, method = list(methods.items())[-1]
-    settings = [PLAIN] + [(w, r) for w in weights for r in radii]
+    settings = [PLAIN] + [(w, r) for w in weights
+                          for r in [*radii, *([MIN_WINDOW] if min_window else [])]]
     versus = tuple(versus) if tuple(versus) in settings else None
     base = ObjectContext()
 
@@ -149,7 +163,7 @@ def main(dataset: Path, benchmark: Path, model: Path, weights: list[float],
     for s in settings:
         rate, low, high = category_rate(hits[s], totals, seed=seed)
         e = np.asarray(errors[s])
-        rows[f"weight {s[0]:g}, radius {s[1]:g}"] = {
+        rows[f"weight {s[0]:g}, radius {radius_label(s[1])}"] = {
             "weight": s[0], "radius": s[1],
             "clicks": rate, "clicks_ci95": [low, high],
             "clicks_paired": paired_rate_difference(hits[s], hits[PLAIN], totals, seed=seed),
@@ -160,7 +174,7 @@ def main(dataset: Path, benchmark: Path, model: Path, weights: list[float],
                                                       clusters=clusters)["under_0.05"],
         }
         if versus is not None:
-            rows[f"weight {s[0]:g}, radius {s[1]:g}"] |= {
+            rows[f"weight {s[0]:g}, radius {radius_label(s[1])}"] |= {
                 "clicks_versus": paired_rate_difference(hits[s], hits[versus], totals,
                                                         seed=seed),
                 "multi_object_versus": paired_differences(
@@ -177,7 +191,7 @@ def main(dataset: Path, benchmark: Path, model: Path, weights: list[float],
         return f"{d['difference']:+.3f} [{d['low']:+.3f}, {d['high']:+.3f}]"
 
     for r in rows.values():
-        lines.append(f"| {r['weight']:g} | {r['radius']:g} | {r['clicks']:.3f} "
+        lines.append(f"| {r['weight']:g} | {radius_label(r['radius'])} | {r['clicks']:.3f} "
                      f"[{r['clicks_ci95'][0]:.3f}, {r['clicks_ci95'][1]:.3f}] | "
                      f"{diff(r['clicks_paired'])} | {r['background']:.3f} | "
                      f"{r['multi_object']:.3f} | {diff(r['multi_object_paired'])} |"
