@@ -11,8 +11,8 @@ at ``--clutter-scale`` times the training size. For each (weight, radius): the c
 clicked category with their 95% interval over clicks, the paired difference to the plain
 search, the background share, and the multi-object pairs within 0.05 with the paired
 difference (intervals over query keypoints). ``--min-window`` also scores each weight with
-every pixel's smallest context over the radii (radius "min"; -1 in the JSON). Writes OUT/sweep.md and OUT/sweep.json; the last
-line printed is the JSON.
+every pixel's smallest context over the radii (radius "min"; -1 in the JSON). Writes
+OUT/sweep.md and OUT/sweep.json; the last line printed is the JSON.
 """
 
 from __future__ import annotations
