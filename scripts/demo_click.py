@@ -62,18 +62,18 @@ def main(data: Path, models: list[Path], clutter_scale: float = 2.0,
                if not scales or n.endswith(f"@clutter{clutter_scale:g}")}
     result: dict = {"source": list(source_key), "click": [u, v], "clicked": clicked.object,
                     "targets": [list(k) for k in target_keys], "landed": {}}
+    scenes = [ds.scene(scene_name) for scene_name, _ in target_keys]
+    frames = [scene.frame(index) for scene, (_, index) in zip(scenes, target_keys, strict=True)]
     for name, method in methods.items():
         source_desc = method.describe(np.array(source.rgb())[None])[0].float()
         query = source_desc[:, v, u]
+        objects = clicked_object(source_desc, above, ObjectContext())  # the same for every r
+        targets = [describe_as(method, np.array(f.rgb())[None], True)[0].float() for f in frames]
         for radius in (0.0, *radii):
             landed = []
-            for scene_name, index in target_keys:
-                scene = ds.scene(scene_name)
-                frame = scene.frame(index)
-                target = describe_as(method, np.array(frame.rgb())[None], True)[0].float()
+            for scene, frame, target in zip(scenes, frames, targets, strict=True):
                 if radius:
                     settings = ObjectContext(weight=weight, radius=radius)
-                    objects = clicked_object(source_desc, above, settings)
                     mu, mv = context_match(squared_distance_image(query, target).numpy(),
                                            target_context(target, objects, settings), weight)
                 else:
