@@ -26,7 +26,7 @@ import tyro
 from tqdm import tqdm
 
 from cadon_viz.data import Dataset
-from cadon_viz.data.foreground import foreground_mask
+from cadon_viz.data.foreground import frame_above_table
 from cadon_viz.data.keypoints import load_keypoints
 from cadon_viz.eval.intervals import paired_differences, query_clusters
 from cadon_viz.eval.landing import (
@@ -57,7 +57,7 @@ def radius_label(radius: float) -> str:
 
 def object_set(desc: torch.Tensor, frame, settings: ObjectContext) -> torch.Tensor:
     """The frame's object descriptors above its table (all pixels with no table found)."""
-    return clicked_object(desc, foreground_mask(np.asarray(frame.depth()), frame.K), settings)
+    return clicked_object(desc, frame_above_table(frame), settings)
 
 
 def contexts(target: torch.Tensor, objects: torch.Tensor, radii: list[float]) -> dict:

@@ -22,7 +22,7 @@ import torch
 import tyro
 
 from cadon_viz.data import Dataset
-from cadon_viz.data.foreground import foreground_mask
+from cadon_viz.data.foreground import frame_above_table
 from cadon_viz.eval.landing import main_object, outcome
 from cadon_viz.eval.methods import load_methods
 from cadon_viz.model.context import ObjectContext, clicked_object, context_match, target_context
@@ -56,7 +56,7 @@ def main(data: Path, models: list[Path], clutter_scale: float = 2.0,
     source = source_scene.frame(source_key[1])
     rows, cols = np.nonzero(np.asarray(source.mask()))
     u, v = int(cols.mean()), int(rows.mean())
-    above = foreground_mask(np.asarray(source.depth()), source.K)
+    above = frame_above_table(source)
     scales = (clutter_scale,) if clutter_scale != 1 else ()
     methods = {n: m for n, m in load_methods(tuple(models), False, scales).items()
                if not scales or n.endswith(f"@clutter{clutter_scale:g}")}

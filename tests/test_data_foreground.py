@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cadon_viz.data.foreground import back_project, fit_plane, foreground_mask
+from cadon_viz.data.foreground import back_project, fit_plane, foreground_mask, frame_above_table
 
 K = np.array([[100.0, 0, 39.5], [0, 100.0, 29.5], [0, 0, 1]])
 
@@ -44,3 +44,11 @@ def test_no_plane_leaves_every_pixel_with_depth():
     depth = np.zeros((10, 10))
     depth[0, 0] = depth[5, 5] = 1.0
     assert foreground_mask(depth, K).sum() == 2
+
+
+def test_a_frames_table_is_read_from_its_own_depth_and_intrinsics():
+    from types import SimpleNamespace
+
+    depth, box = tilted_table()
+    frame = SimpleNamespace(depth=lambda: depth.astype(np.float32), K=K)
+    assert (frame_above_table(frame) == box).mean() > 0.99

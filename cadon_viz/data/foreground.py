@@ -10,8 +10,12 @@ counterpart of Dense Object Nets' "masked" search, which uses ground-truth masks
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from cadon_viz.data.scene import Frame
 
 
 @dataclass(frozen=True)
@@ -87,3 +91,8 @@ def foreground_mask(depth: np.ndarray, K: np.ndarray, min_height: float = 0.01,
     else:
         mask[flat[plane.height(points) > min_height]] = True
     return mask.reshape(depth.shape)
+
+
+def frame_above_table(frame: Frame) -> np.ndarray:
+    """:func:`foreground_mask` of a dataset frame's depth and intrinsics."""
+    return foreground_mask(np.asarray(frame.depth()), frame.K)

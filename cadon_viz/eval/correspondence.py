@@ -22,7 +22,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from cadon_viz.data.foreground import foreground_mask
+from cadon_viz.data.foreground import frame_above_table
 from cadon_viz.data.keypoints import KeypointFile
 from cadon_viz.data.scene import Dataset, Frame
 from cadon_viz.eval.measures import pair_measures
@@ -134,7 +134,7 @@ class _ContextCache:
         if query_image not in self.objects:
             frame = self.frame_of(query_image)
             self.objects[query_image] = clicked_object(
-                source, foreground_mask(np.asarray(frame.depth()), frame.K), self.context)
+                source, frame_above_table(frame), self.context)
         if self.last is None or self.last[0] != (query_image, target_image):
             image = target_context(target, self.objects[query_image], self.context)
             self.last = ((query_image, target_image), image)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from cadon_viz.data.foreground import foreground_mask
+from cadon_viz.data.foreground import frame_above_table
 from cadon_viz.data.scene import Dataset, Frame, ObjectInfo, Scene, evenly_spaced
 from cadon_viz.model.context import (
     ObjectContext,
@@ -193,7 +193,7 @@ def sample_clicks(dataset: Dataset, frames_per_scene: int = 4, clicks_per_frame:
         for frame in evenly_spaced(scene.frames, frames_per_scene):
             frames[(scene.name, frame.index)] = frame
             targets.append(Target.of(scene.name, frame.index, frame.instance_mask(), objects,
-                                     foreground_mask(np.asarray(frame.depth()), frame.K)))
+                                     frame_above_table(frame)))
     return clicks, targets, frames
 
 
@@ -296,8 +296,7 @@ def landing(describe: Callable[[np.ndarray], torch.Tensor], name: str, clicks: l
     target_desc = [desc((t.scene, t.frame), describe_clutter or describe) for t in targets]
     on_objects = [np.asarray(t.instance_mask) > 0 for t in targets]
     above_table = [t.above_table if t.above_table is not None else
-                   foreground_mask(np.asarray(frames[(t.scene, t.frame)].depth()),
-                                   frames[(t.scene, t.frame)].K) for t in targets]
+                   frame_above_table(frames[(t.scene, t.frame)]) for t in targets]
     out = np.full((len(clicks), len(targets)), -1, dtype=np.int8)
     masked, foreground = out.copy(), out.copy()
     by_source: dict[tuple[str, int], list[int]] = {}
@@ -330,8 +329,7 @@ def _contexts(source: torch.Tensor, frame: Frame, target_desc: Sequence[torch.Te
               context: ObjectContext) -> list[np.ndarray]:
     """The context image of every target for the object above the table of one source frame
     (all of the frame's pixels with depth when no table is found)."""
-    objects = clicked_object(source, foreground_mask(np.asarray(frame.depth()), frame.K),
-                             context)
+    objects = clicked_object(source, frame_above_table(frame), context)
     return [target_context(desc, objects, context) for desc in target_desc]
 
 
