@@ -109,12 +109,18 @@ def _looks(rng: np.random.Generator) -> tuple[tuple, tuple]:
 
 def plan_sequence(name: str, asset: ObjectAsset, objects: ObjectSet, frames: int,
                   rng: np.random.Generator, table_z: float, azimuth_center: float,
-                  split: str = "train") -> ScenePlan:
-    """One instance in a random resting pose, cameras on a hemisphere around it."""
+                  split: str = "train", vertices: np.ndarray | None = None) -> ScenePlan:
+    """One instance in a random resting pose, cameras on a hemisphere around it.
+
+    Args:
+        vertices: The object's ``(N, 3)`` vertices where ``asset.vertices`` has none (a
+            URDF's bounding-box corners); default ``asset.vertices``.
+    """
+    verts = asset.vertices if vertices is None else vertices
     R = _rest_rotation(rng, objects, asset)
     xy = rng.uniform(-0.05, 0.05, size=2)
-    T = maths.resting_pose(asset.vertices, R, xy, table_z)
-    e = _extent(asset.vertices)
+    T = maths.resting_pose(verts, R, xy, table_z)
+    e = _extent(verts)
     target = T[:3, 3]
     candidates = maths.hemisphere_viewpoints(
         rng, target, 6 * frames, (max(0.22, 1.5 * e), max(0.34, 2.4 * e)), (20.0, 80.0),

@@ -20,6 +20,7 @@ def generate(
     workers: int = 1,
     force: bool = False,
     train_clutter_scenes: int | None = None,
+    distractor_sequences: int | None = None,
 ) -> int:
     """Generates a simulated dataset: a Panda-held RGB-D camera around procedural or user objects.
 
@@ -44,6 +45,9 @@ def generate(
         train_clutter_scenes: Multi-object training scenes of the training instances only
             (split train: never benchmarked or evaluated), for within-scene pairs in
             training (`cadon-viz train --clutter.multi-object P`); default the preset's (0).
+        distractor_sequences: Single-object training sequences of the distractors (the
+            clutter objects alone, cycled through; their object has no category, so the
+            benchmark and the clicks never start on one); default the preset's (0).
     """
     import sys
 
@@ -54,6 +58,8 @@ def generate(
     at_least("--workers", workers, 0)
     if train_clutter_scenes is not None:
         at_least("--train-clutter-scenes", train_clutter_scenes, 0)
+    if distractor_sequences is not None:
+        at_least("--distractor-sequences", distractor_sequences, 0)
     for option, side in (("--width", width), ("--height", height)):  # sizes before any work
         if side is not None:
             at_least(option, side, 8)
@@ -64,7 +70,8 @@ def generate(
         summary = generate_dataset(out, preset=preset, seed=seed, width=width, height=height,
                                    meshes=meshes, categories=categories, renderer=renderer,
                                    workers=workers, force=force,
-                                   train_clutter_scenes=train_clutter_scenes)
+                                   train_clutter_scenes=train_clutter_scenes,
+                                   distractor_sequences=distractor_sequences)
     except KeyboardInterrupt:
         print(f"\ninterrupted: every committed frame is kept; run the same command again "
               f"to resume: {invocation()}", file=sys.stderr)

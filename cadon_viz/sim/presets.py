@@ -46,6 +46,10 @@ class Preset:
             held-out one; no distractor) in ``clutter_frames`` frames, laid out by draws
             of their own (not the test scenes'), for within-scene pairs in training
             (``--clutter.multi-object``).
+        distractor_sequences: Single-object *training* sequences of the distractors (cycled
+            through), so that training sees the clutter the test scenes hold, as a robot
+            that captures every object it meets would; their object is marked a
+            distractor (no category), so no benchmark pair or click starts on one.
         width: Image width.
         height: Image height.
         hfov_deg: Horizontal field of view.
@@ -63,6 +67,7 @@ class Preset:
     clutter_objects: int = 4
     clutter_distractors: int = 2
     train_clutter_scenes: int = 0
+    distractor_sequences: int = 0
     width: int = 160
     height: int = 120
     hfov_deg: float = 60.0
@@ -112,7 +117,8 @@ def scene_rng(seed: int, index: int) -> np.random.Generator:
 def plan_dataset(preset: Preset, object_set: objects.ObjectSet, seed: int, world: World
                  ) -> list[capture.ScenePlan]:
     """Every scene of a dataset, in order: sequences, test sequences, clutter scenes, then
-    the multi-object training scenes (of the training instances only)."""
+    the multi-object training scenes (of the training instances only), then the distractors'
+    training sequences."""
     cfg = world.config
     azimuth = float(np.arctan2(cfg.robot_xy[1], cfg.robot_xy[0]))  # from object to robot
     plans = []
@@ -151,6 +157,13 @@ def plan_dataset(preset: Preset, object_set: objects.ObjectSet, seed: int, world
             f"train_clutter_{j:03d}", training, preset.clutter_objects, 0,
             preset.clutter_frames, scene_rng(seed, 20_000 + j), cfg.table_z, azimuth,
             vertices_of, split="train"))
+    for j in range(preset.distractor_sequences):
+        if not object_set.distractors:
+            raise ValueError("--distractor-sequences needs distractors; this object set has none")
+        asset = object_set.distractors[j % len(object_set.distractors)]
+        plans.append(capture.plan_sequence(
+            f"seq_distractor_{j:03d}_{asset.name}", asset, object_set, preset.frames,
+            scene_rng(seed, 30_000 + j), cfg.table_z, azimuth, vertices=vertices_of(asset)))
     return plans
 
 
@@ -167,6 +180,7 @@ def generate_dataset(
     workers: int = 1,
     force: bool = False,
     train_clutter_scenes: int | None = None,
+    distractor_sequences: int | None = None,
 ) -> dict[str, Any]:
     """Generates (or resumes) a simulated dataset in the Dense Object Nets layout.
 
@@ -188,6 +202,9 @@ def generate_dataset(
         train_clutter_scenes: Multi-object training scenes (default: the preset's, 0 for
             every preset); adding some to a generated folder leaves its other scenes as
             they are.
+        distractor_sequences: Training sequences of the distractors (default: the preset's,
+            0 for every preset); like ``train_clutter_scenes``, added after every other
+            scene, which stays as it was.
 
     Returns:
         Summary: ``scenes``, ``frames`` (in the dataset), ``new_frames`` (written by this
@@ -203,6 +220,9 @@ def generate_dataset(
     if train_clutter_scenes is not None:
         at_least("--train-clutter-scenes", train_clutter_scenes, 0)
         p = replace(p, train_clutter_scenes=int(train_clutter_scenes))
+    if distractor_sequences is not None:
+        at_least("--distractor-sequences", distractor_sequences, 0)
+        p = replace(p, distractor_sequences=int(distractor_sequences))
     if (meshes is None) != (categories is None):
         raise ValueError("--meshes and --categories go together")
     out = Path(out)

@@ -1,0 +1,98 @@
+"""``cadon-viz generate --distractor-sequences N``: training sequences of the clutter objects
+alone, marked distractors, used by training and the graph and never by the benchmark or the
+clicks, with every other scene left as it was."""
+
+from __future__ import annotations
+
+import hashlib
+
+import numpy as np
+import pytest
+
+from cadon_viz.cli import main
+from cadon_viz.data import Dataset
+from cadon_viz.eval.benchmark import build_benchmark
+from cadon_viz.eval.landing import sample_clicks
+from cadon_viz.graph.features import training_sequences
+from cadon_viz.sim import presets
+
+# tiny with a held-out instance per category; its distractors are pybullet_data's URDFs
+HELD = presets.Preset("tiny-distractors", categories=("can", "mug"), per_category=2,
+                      sequences=2, frames=3, test_sequences=2, held_out=1, clutter_scenes=1,
+                      clutter_frames=3, clutter_objects=2, clutter_distractors=1,
+                      width=64, height=48)
+
+
+def generate(out, n: int) -> None:
+    args = ["generate", "--out", str(out), "--preset", HELD.name, "--workers", "0"]
+    with pytest.raises(SystemExit) as e:
+        main(args + (["--distractor-sequences", str(n)] if n else []))
+    assert e.value.code == 0
+
+
+def digest(scene_dir) -> str:
+    h = hashlib.sha256()
+    for f in sorted(p for p in scene_dir.rglob("*") if p.is_file()):
+        h.update(f.relative_to(scene_dir).as_posix().encode() + f.read_bytes())
+    return h.hexdigest()
+
+
+@pytest.fixture(scope="module")
+def made(tmp_path_factory):
+    """``(with, without)``: the preset with three distractor sequences, and without."""
+    root = tmp_path_factory.mktemp("distractors")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setitem(presets.PRESETS, HELD.name, HELD)
+        generate(root / "with", 3)
+        generate(root / "without", 0)
+    return Dataset.open(root / "with"), Dataset.open(root / "without")
+
+
+def test_the_sequences_show_one_distractor_each_in_training(made):
+    ds, _ = made
+    added = [s for s in ds if s.name.startswith("seq_distractor_")]
+    assert [s.name for s in added] == ["seq_distractor_000_duck", "seq_distractor_001_teddy",
+                                       "seq_distractor_002_lego"]
+    for scene in added:
+        assert scene.meta.kind == "single_object" and scene.meta.split == "train"
+        (obj,) = scene.meta.objects
+        assert obj.distractor and obj.category is None
+        assert scene.name.endswith(obj.object)
+        assert len(scene) == HELD.frames
+        for frame in scene.frames:  # the object is in view and its mask is its own
+            ids = frame.instance_mask()
+            assert set(np.unique(ids)) <= {0, obj.instance_id}
+            assert (ids == obj.instance_id).sum() > 20
+    trained = [s.name for s in ds.training_sequences()]
+    assert trained[-3:] == [s.name for s in added]
+    assert [s.name for s in training_sequences(ds.scenes)][-3:] == [s.name for s in added]
+
+
+def test_every_other_scene_is_left_as_it_was(made):
+    ds, plain = made
+    assert [s.name for s in plain] == [s.name for s in ds
+                                       if not s.name.startswith("seq_distractor_")]
+    for scene in plain:
+        assert digest(scene.path) == digest(ds.root / scene.name), scene.name
+
+
+def test_no_benchmark_pair_or_click_starts_on_them(made):
+    ds, _ = made
+    content = build_benchmark(ds, frames_per_scene=2)
+    assert content.images and not any(i.scene.startswith("seq_distractor_")
+                                      for i in content.images)
+    sources, targets, _ = sample_clicks(ds, frames_per_scene=2, clicks_per_frame=2,
+                                        training_sequences=3)
+    assert targets and not any(t.scene.startswith("seq_distractor_") for t in targets)
+    assert not any(s.scene.startswith("seq_distractor_") for s in sources)
+
+
+def test_a_set_without_distractors_is_refused(tmp_path):
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setitem(presets.PRESETS, HELD.name, HELD)
+        mp.setattr(presets.objects, "pybullet_distractors", lambda: ())
+        with pytest.raises(ValueError, match="needs distractors"):
+            presets.generate_dataset(tmp_path / "d", preset=HELD.name, workers=0,
+                                     progress=False, distractor_sequences=1)
+    with pytest.raises(ValueError, match="--distractor-sequences"):
+        presets.generate_dataset(tmp_path / "e", preset="tiny", distractor_sequences=-1)
