@@ -4,10 +4,9 @@ clicks, with every other scene left as it was."""
 
 from __future__ import annotations
 
-import hashlib
-
 import numpy as np
 import pytest
+from scene_support import assert_others_unchanged
 
 from cadon_viz.cli import main
 from cadon_viz.data import Dataset
@@ -28,13 +27,6 @@ def generate(out, n: int) -> None:
     with pytest.raises(SystemExit) as e:
         main(args + (["--distractor-sequences", str(n)] if n else []))
     assert e.value.code == 0
-
-
-def digest(scene_dir) -> str:
-    h = hashlib.sha256()
-    for f in sorted(p for p in scene_dir.rglob("*") if p.is_file()):
-        h.update(f.relative_to(scene_dir).as_posix().encode() + f.read_bytes())
-    return h.hexdigest()
 
 
 @pytest.fixture(scope="module")
@@ -70,10 +62,7 @@ def test_the_sequences_show_one_distractor_each_in_training(made):
 
 def test_every_other_scene_is_left_as_it_was(made):
     ds, plain = made
-    assert [s.name for s in plain] == [s.name for s in ds
-                                       if not s.name.startswith("seq_distractor_")]
-    for scene in plain:
-        assert digest(scene.path) == digest(ds.root / scene.name), scene.name
+    assert_others_unchanged(ds, plain, "seq_distractor_")
 
 
 def test_no_benchmark_pair_or_click_starts_on_them(made):

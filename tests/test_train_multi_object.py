@@ -6,12 +6,12 @@ recorded and compared on resume."""
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 
 import numpy as np
 import pytest
 import torch
+from scene_support import assert_others_unchanged
 from scipy.stats import chisquare
 
 from cadon_viz.cli import main
@@ -64,13 +64,6 @@ def sampler_for(dataset, variant="don", config=BASE, out=None):
     return make_variant(variant, VariantContext(dataset, config, CPU, out=out))
 
 
-def digest(scene_dir) -> str:
-    h = hashlib.sha256()
-    for f in sorted(p for p in scene_dir.rglob("*") if p.is_file()):
-        h.update(f.relative_to(scene_dir).as_posix().encode() + f.read_bytes())
-    return h.hexdigest()
-
-
 def test_training_scenes_hold_training_instances_only(held):
     ds, _ = held
     trained = {o.object for s in ds.training_sequences() for o in s.meta.objects}
@@ -98,10 +91,7 @@ def test_training_scenes_hold_training_instances_only(held):
 
 def test_the_option_leaves_every_other_scene_as_it_was(held):
     ds, plain = held
-    assert [s.name for s in plain] == [s.name for s in ds
-                                       if not s.name.startswith("train_clutter")]
-    for scene in plain:
-        assert digest(scene.path) == digest(ds.root / scene.name), scene.name
+    assert_others_unchanged(ds, plain, "train_clutter")
 
 
 def test_benchmark_landing_and_single_object_samplers_leave_them_out(held):
