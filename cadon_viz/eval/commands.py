@@ -4,15 +4,21 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Annotated
 
 import tyro
 
 from cadon_viz.eval.methods import (
+    SearchOptions,
     clutter_variants,
     load_methods,
-    object_context_option,
+    methods_under,
     reference_name,
 )
+
+# the query-time settings' fields as top-level options (--clutter-scales, --object-context, ...)
+Search = Annotated[SearchOptions, tyro.conf.arg(name="")]
+DEFAULT_SEARCH = SearchOptions()
 
 
 def _record(out: Path) -> None:
@@ -32,9 +38,7 @@ def correspondence(
     max_pairs: int = 2000,
     reference: str | None = None,
     seed: int = 0,
-    clutter_scales: tuple[float, ...] = (),
-    object_context: float = 0.0,
-    context_radius: float = 0.0175,
+    search: Search = DEFAULT_SEARCH,
 ) -> int:
     """Best-match keypoint errors of each model (and DAISY): CDF figure and metrics JSON.
 
@@ -55,18 +59,9 @@ def correspondence(
         reference: Method name the paired differences are taken against (default: ``don``
             when a model is named so, else none are taken).
         seed: Seed of the pair sample and of the bootstrap.
-        clutter_scales: Evaluate each model again with its clutter (multi-object) frames
-            described at each of these multiples of its training size, as ``NAME@clutterK``
-            (objects in clutter look about half as large as in the single-object captures:
-            ``scripts/object_scale.py``); a query-time setting, the plain model stays the
-            figure. Each is paired with its plain model too (``NAME@clutterK - NAME``).
-        object_context: Evaluate every model (and scale) again as ``NAME+context``, its
-            matches in clutter frames searched with the object context at this weight
-            (:mod:`cadon_viz.model.context`: the clicked object's pixels from the query
-            frame's depth, no labels; single-object targets keep the plain best match);
-            0: not. Each is paired with its plain search.
-        context_radius: Half-width of the object context's window, as a fraction of the
-            image diagonal.
+        search: Query-time settings every model is evaluated again with
+            (``--clutter-scales``, ``--object-context``, ``--context-radius``:
+            :class:`~cadon_viz.eval.methods.SearchOptions`).
     """
     import json
 
@@ -92,8 +87,7 @@ def correspondence(
     root = dataset or _dataset_root(benchmark, content.dataset)
     ds = Dataset.open(root)
     check_against_dataset(content, ds, benchmark)
-    methods = load_methods(models, daisy, clutter_scales,
-                           object_context_option(object_context, context_radius))
+    methods = methods_under(models, daisy, search)
     if not methods:
         print("ERROR nothing to evaluate: pass --models and/or --daisy")
         return 1
@@ -279,9 +273,7 @@ def landing(
     reference: str | None = None,
     seed: int = 0,
     training_sequences: int | None = None,
-    clutter_scales: tuple[float, ...] = (),
-    object_context: float = 0.0,
-    context_radius: float = 0.0175,
+    search: Search = DEFAULT_SEARCH,
 ) -> int:
     """Where a click lands: the object under each best match in the clutter scenes.
 
@@ -305,18 +297,10 @@ def landing(
         seed: Seed of the clicks and of the bootstrap.
         training_sequences: Training sequences clicked too, for the split rows only
             (default: as many as the held-out sources; 0: none).
-        clutter_scales: Evaluate each model again with its clutter frames (the targets)
-            described at each of these multiples of its training size, as ``NAME@clutterK``
-            (objects in clutter look about half as large as in the single-object captures:
-            ``scripts/object_scale.py``); a query-time setting, the plain model stays the
-            figure. Each is paired with its plain model too (``NAME@clutterK - NAME``).
-        object_context: Evaluate every model (and scale) again as ``NAME+context``, its
-            matches in clutter frames searched with the object context at this weight
-            (:mod:`cadon_viz.model.context`: the clicked object's pixels from the query
-            frame's depth, no labels; single-object targets keep the plain best match);
-            0: not. Each is paired with its plain search.
-        context_radius: Half-width of the object context's window, as a fraction of the
-            image diagonal.
+        search: Query-time settings every model is evaluated again with
+            (``--clutter-scales``, ``--object-context``, ``--context-radius``:
+            :class:`~cadon_viz.eval.methods.SearchOptions`); the clutter scale describes
+            the clutter frames (the targets) larger.
     """
     import json
 
@@ -340,8 +324,7 @@ def landing(
         at_least("--training-sequences", training_sequences, 0)
     writable_dir(out)
     ds = Dataset.open(dataset)
-    methods = load_methods(models, daisy, clutter_scales,
-                           object_context_option(object_context, context_radius))
+    methods = methods_under(models, daisy, search)
     if not methods:
         print("ERROR nothing to evaluate: pass --models and/or --daisy")
         return 1

@@ -37,6 +37,39 @@ class WithContext:
         raise AttributeError(name)
 
 
+@dataclass(frozen=True)
+class SearchOptions:
+    """Query-time settings under which ``eval correspondence`` and ``eval landing`` evaluate
+    every model again (the plain model stays the figure; each is paired with it).
+
+    Attributes:
+        clutter_scales: Evaluate each model again with its clutter (multi-object) frames
+            described at each of these multiples of its training size, as ``NAME@clutterK``
+            (objects in clutter look about half as large as in the single-object captures:
+            ``scripts/object_scale.py``). Each is paired with its plain model
+            (``NAME@clutterK - NAME``).
+        object_context: Evaluate every model (and scale) again as ``NAME+context``, its
+            matches in clutter frames searched with the object context at this weight
+            (:mod:`cadon_viz.model.context`: the clicked object's pixels from the query
+            frame's depth, no labels; single-object targets keep the plain best match);
+            0: not. Each is paired with its plain search.
+        context_radius: Half-width of the object context's window, as a fraction of the
+            image diagonal.
+    """
+
+    clutter_scales: tuple[float, ...] = ()
+    object_context: float = 0.0
+    context_radius: float = ObjectContext().radius
+
+    def context(self) -> ObjectContext | None:
+        """The object context's settings (None when ``object_context`` is 0).
+
+        Raises:
+            OptionError: naming the option that is out of range.
+        """
+        return object_context_option(self.object_context, self.context_radius)
+
+
 def load_methods(models: tuple[Path, ...], daisy: bool,
                  clutter_scales: tuple[float, ...] = (),
                  context: ObjectContext | None = None) -> dict:
@@ -68,6 +101,11 @@ def load_methods(models: tuple[Path, ...], daisy: bool,
     if daisy:
         methods["DAISY"] = Daisy()
     return methods
+
+
+def methods_under(models: tuple[Path, ...], daisy: bool, search: SearchOptions) -> dict:
+    """:func:`load_methods` with an evaluation command's query-time settings."""
+    return load_methods(models, daisy, search.clutter_scales, search.context())
 
 
 def object_context_option(weight: float, radius: float) -> ObjectContext | None:
