@@ -6,10 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scene_support import assert_others_unchanged
+from scene_support import assert_others_unchanged, generated_with_and_without
 
-from cadon_viz.cli import main
-from cadon_viz.data import Dataset
 from cadon_viz.eval.benchmark import build_benchmark
 from cadon_viz.eval.landing import sample_clicks
 from cadon_viz.graph.features import training_sequences
@@ -22,22 +20,11 @@ HELD = presets.Preset("tiny-distractors", categories=("can", "mug"), per_categor
                       width=64, height=48)
 
 
-def generate(out, n: int) -> None:
-    args = ["generate", "--out", str(out), "--preset", HELD.name, "--workers", "0"]
-    with pytest.raises(SystemExit) as e:
-        main(args + (["--distractor-sequences", str(n)] if n else []))
-    assert e.value.code == 0
-
-
 @pytest.fixture(scope="module")
 def made(tmp_path_factory):
     """``(with, without)``: the preset with three distractor sequences, and without."""
-    root = tmp_path_factory.mktemp("distractors")
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setitem(presets.PRESETS, HELD.name, HELD)
-        generate(root / "with", 3)
-        generate(root / "without", 0)
-    return Dataset.open(root / "with"), Dataset.open(root / "without")
+    return generated_with_and_without(tmp_path_factory.mktemp("distractors"), HELD,
+                                      "--distractor-sequences", 3)
 
 
 def test_the_sequences_show_one_distractor_each_in_training(made):

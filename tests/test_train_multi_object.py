@@ -11,11 +11,10 @@ import json
 import numpy as np
 import pytest
 import torch
-from scene_support import assert_others_unchanged
+from scene_support import assert_others_unchanged, generated_with_and_without
 from scipy.stats import chisquare
 
-from cadon_viz.cli import main
-from cadon_viz.data import Dataset, DatasetError
+from cadon_viz.data import DatasetError
 from cadon_viz.errors import OptionError
 from cadon_viz.eval.benchmark import build_benchmark
 from cadon_viz.eval.landing import sample_clicks
@@ -42,22 +41,11 @@ BASE = TrainConfig(
 )
 
 
-def generate(out, scenes: int) -> None:
-    args = ["generate", "--out", str(out), "--preset", HELD.name, "--workers", "0"]
-    with pytest.raises(SystemExit) as e:
-        main(args + (["--train-clutter-scenes", str(scenes)] if scenes else []))
-    assert e.value.code == 0
-
-
 @pytest.fixture(scope="module")
 def held(tmp_path_factory):
     """``(with, without)``: the preset with two multi-object training scenes, and without."""
-    root = tmp_path_factory.mktemp("multi")
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setitem(presets.PRESETS, HELD.name, HELD)
-        generate(root / "with", 2)
-        generate(root / "without", 0)
-    return Dataset.open(root / "with"), Dataset.open(root / "without")
+    return generated_with_and_without(tmp_path_factory.mktemp("multi"), HELD,
+                                      "--train-clutter-scenes", 2)
 
 
 def sampler_for(dataset, variant="don", config=BASE, out=None):
