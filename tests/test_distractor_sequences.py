@@ -72,3 +72,14 @@ def test_a_set_without_distractors_is_refused(tmp_path):
                                      progress=False, distractor_sequences=1)
     with pytest.raises(ValueError, match="--distractor-sequences"):
         presets.generate_dataset(tmp_path / "e", preset="tiny", distractor_sequences=-1)
+
+
+def test_the_ground_truth_variants_take_each_distractor_as_a_class_of_its_own(made):
+    from cadon_viz.train.class_aware import ground_truth_classes
+
+    ds, _ = made
+    scenes = ds.training_sequences()
+    classes = ground_truth_classes(scenes).classes
+    names = [s.meta.objects[0].category or s.meta.objects[0].object for s in scenes]
+    assert names == ["can", "mug", "duck", "teddy", "lego"]
+    assert len(set(classes.tolist())) == 5  # two categories, three distractors

@@ -87,14 +87,18 @@ class SequenceClasses:
 
 
 def ground_truth_classes(scenes) -> SequenceClasses:
-    """Category labels from scene.yaml as integer classes.
+    """Category labels from scene.yaml as integer classes; a distractor's sequence
+    (``generate --distractor-sequences``: no category) is a class of its own object.
 
     Raises:
-        ValueError: naming the first sequence without a category.
+        ValueError: naming the first sequence without a category that is no distractor.
     """
     names = []
     for s in scenes:
         objects = s.meta.objects
+        if objects and objects[0].category is None and objects[0].distractor:
+            names.append(f"distractor:{objects[0].object}")
+            continue
         if not objects or objects[0].category is None:
             raise ValueError(f"{s.path}: the ground-truth variants need a category in scene.yaml")
         names.append(objects[0].category)
