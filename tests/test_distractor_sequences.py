@@ -83,3 +83,13 @@ def test_the_ground_truth_variants_take_each_distractor_as_a_class_of_its_own(ma
     names = [s.meta.objects[0].category or s.meta.objects[0].object for s in scenes]
     assert names == ["can", "mug", "duck", "teddy", "lego"]
     assert len(set(classes.tolist())) == 5  # two categories, three distractors
+
+
+def test_classify_says_a_distractor_sequence_has_no_category(made):
+    from cadon_viz.eval.classify import held_out_split
+
+    ds, plain = made
+    with pytest.raises(ValueError, match="seq_distractor_000_duck.*no category"):
+        held_out_split(ds)
+    with pytest.raises(ValueError, match="no object instance has two sequences"):
+        held_out_split(plain)  # the same set without them gets past the labels

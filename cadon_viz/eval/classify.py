@@ -40,6 +40,10 @@ def held_out_split(dataset: Dataset) -> Split:
     by_object: dict[str, list[Scene]] = {}
     for scene in dataset.training_sequences():
         objects = scene.meta.objects
+        if objects and objects[0].category is None and objects[0].distractor:
+            raise ValueError(f"{scene.path}: a distractor's sequence has no category to "
+                             "classify; run eval classify on the set without "
+                             "--distractor-sequences")
         if not objects or objects[0].object is None or objects[0].category is None:
             raise ValueError(f"{scene.path}: classification needs object and category labels "
                              "in scene.yaml")
