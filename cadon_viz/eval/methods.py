@@ -67,7 +67,15 @@ class SearchOptions:
         Raises:
             OptionError: naming the option that is out of range.
         """
-        return object_context_option(self.object_context, self.context_radius)
+        from cadon_viz.errors import OptionError
+
+        weight, radius = self.object_context, self.context_radius
+        if not (math.isfinite(weight) and weight >= 0):
+            raise OptionError("--object-context", f"must be a number >= 0 (0: off), got {weight}")
+        if not (math.isfinite(radius) and 0 < radius <= 0.5):
+            raise OptionError("--context-radius", f"must lie in (0, 0.5] of the image diagonal, "
+                                                  f"got {radius}")
+        return ObjectContext(weight=weight, radius=radius) if weight > 0 else None
 
 
 def load_methods(models: tuple[Path, ...], daisy: bool,
@@ -106,22 +114,6 @@ def load_methods(models: tuple[Path, ...], daisy: bool,
 def methods_under(models: tuple[Path, ...], daisy: bool, search: SearchOptions) -> dict:
     """:func:`load_methods` with an evaluation command's query-time settings."""
     return load_methods(models, daisy, search.clutter_scales, search.context())
-
-
-def object_context_option(weight: float, radius: float) -> ObjectContext | None:
-    """The ``--object-context``/``--context-radius`` options as settings (None for weight 0).
-
-    Raises:
-        OptionError: naming the option that is out of range.
-    """
-    from cadon_viz.errors import OptionError
-
-    if not (math.isfinite(weight) and weight >= 0):
-        raise OptionError("--object-context", f"must be a number >= 0 (0: off), got {weight}")
-    if not (math.isfinite(radius) and 0 < radius <= 0.5):
-        raise OptionError("--context-radius", f"must lie in (0, 0.5] of the image diagonal, "
-                                              f"got {radius}")
-    return ObjectContext(weight=weight, radius=radius) if weight > 0 else None
 
 
 def clutter_variants(names) -> list[tuple[str, str]]:

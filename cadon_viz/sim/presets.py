@@ -157,9 +157,9 @@ def plan_dataset(preset: Preset, object_set: objects.ObjectSet, seed: int, world
             f"train_clutter_{j:03d}", training, preset.clutter_objects, 0,
             preset.clutter_frames, scene_rng(seed, 20_000 + j), cfg.table_z, azimuth,
             vertices_of, split="train"))
+    if preset.distractor_sequences and not object_set.distractors:
+        raise ValueError("--distractor-sequences needs distractors; this object set has none")
     for j in range(preset.distractor_sequences):
-        if not object_set.distractors:
-            raise ValueError("--distractor-sequences needs distractors; this object set has none")
         asset = object_set.distractors[j % len(object_set.distractors)]
         plans.append(capture.plan_sequence(
             f"seq_distractor_{j:03d}_{asset.name}", asset, object_set, preset.frames,
