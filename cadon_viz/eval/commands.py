@@ -78,6 +78,7 @@ def correspondence(
         split_metrics,
     )
     from cadon_viz.eval.measure_stats import add_measures, plot_measure_cdfs
+    from cadon_viz.eval.outcomes import ERRORS_FILE, Scored, pairs_key, save_scored
     from cadon_viz.eval.pairs import evaluation_pairs, same_instance
 
     # every check before the first pair is computed; a UserError is one ERROR line (cli)
@@ -93,6 +94,7 @@ def correspondence(
         return 1
     reference = reference_name(reference, methods)
     results, metrics, paired = {}, {}, {}
+    keys, per_pair, shared = {}, {}, {}  # each pair's error, kept for `eval pair`
     for kind in ("single_object", "multi_object"):
         res = evaluate(ds, content, methods, kind, max_pairs=max_pairs, seed=seed)
         if any(r.errors.size for r in res.values()):
@@ -100,6 +102,8 @@ def correspondence(
             errors = {name: r.errors for name, r in res.items()}
             pairs = evaluation_pairs(content, kind, max_pairs, seed)  # the pairs just scored
             clusters = query_clusters(pairs)  # resample whole query keypoints
+            keys[kind], per_pair[kind], shared[kind] = pairs_key(pairs), errors, {
+                "clusters": clusters}
             metrics[kind] = kind_metrics(errors, {n: r.metrics() for n, r in res.items()}, seed,
                                          clusters)
             paired[kind] = paired_table(errors, reference, seed=seed, clusters=clusters)
@@ -122,6 +126,7 @@ def correspondence(
     plot_measure_cdfs(results, out)  # cdf_<measure>.png
     metrics["paired"] = {k: v for k, v in paired.items() if v}
     atomic_write_text(out / "metrics.json", json.dumps(metrics, indent=1) + "\n")
+    save_scored(out / ERRORS_FILE, Scored("correspondence", keys, per_pair, shared))
     _record(out)
     for kind, per_method in metrics.items():
         if kind == "paired":
@@ -140,7 +145,7 @@ def correspondence(
             f = d["under_0.05"]
             print(f"{kind:30s} {label:24s} <0.05 difference {f['difference']:+.3f} "
                   f"[{f['low']:+.3f}, {f['high']:+.3f}] (paired, same pairs)")
-    print(f"wrote {out / 'cdf.png'} and {out / 'metrics.json'}")
+    print(f"wrote {out / 'cdf.png'}, {out / 'metrics.json'} and {ERRORS_FILE}")
     return 0
 
 
@@ -317,6 +322,7 @@ def landing(
         split_table,
         training_objects,
     )
+    from cadon_viz.eval.outcomes import LANDING_FILE, landing_scored, save_scored
 
     at_least("--frames-per-scene", frames_per_scene, 1)
     at_least("--clicks-per-frame", clicks_per_frame, 1)
@@ -350,9 +356,10 @@ def landing(
     atomic_write_text(out / "landing.json", json.dumps(
         {"models": summaries, "paired": paired, **splits}, indent=1) + "\n")
     plot_landing(summaries, out / "landing.png")
+    save_scored(out / LANDING_FILE, landing_scored(results, clicks, targets))  # `eval pair`
     _record(out)
     print(table)
-    print(f"wrote {out / 'landing.md'}, landing.json and landing.png")
+    print(f"wrote {out / 'landing.md'}, landing.json, landing.png and {LANDING_FILE}")
     return 0
 
 
@@ -382,6 +389,43 @@ def benchmark(
     multi = len(evaluation_pairs(content, "multi_object"))
     print(f"wrote {out}: {len(content.images)} images, {len(content.keypoints)} keypoints, "
           f"{single} single-object and {multi} multi-object evaluation pairs")
+    return 0
+
+
+def pair(
+    reference: str,
+    models: tuple[str, ...],
+    seed: int = 0,
+    out: Path | None = None,
+) -> int:
+    """Paired differences of methods scored by different evaluations, on the pairs or clicks
+    both scored (each run's errors.npz or outcomes.npz).
+
+    A model evaluated alone is paired with a reference evaluated earlier, without describing
+    the reference's images again; the figures are those the evaluation reports within one
+    run (same bootstrap, held-out clicks only).
+
+    Args:
+        reference: ``NAME=FOLDER``: a method and the ``--out`` folder of the `cadon-viz eval
+            correspondence` or `eval landing` run that scored it.
+        models: ``NAME=FOLDER`` each, paired with the reference.
+        seed: Seed of the bootstrap (the evaluations' default, 0, repeats their intervals).
+        out: Optional JSON file for the differences.
+    """
+    import json
+
+    from cadon_viz.data.files import atomic_write_text
+    from cadon_viz.errors import writable_file
+    from cadon_viz.eval.pair_runs import markdown, open_named, pair_methods
+
+    if out is not None:
+        writable_file(out)
+    paired = pair_methods(open_named(reference), [open_named(m) for m in models], seed)
+    print(markdown(paired))
+    if out is not None:
+        atomic_write_text(out, json.dumps(paired, indent=1) + "\n")
+        print(f"wrote {out}")
+    print(json.dumps(paired))
     return 0
 
 
