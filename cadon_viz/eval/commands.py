@@ -78,6 +78,7 @@ def correspondence(
         split_metrics,
     )
     from cadon_viz.eval.measure_stats import add_measures, plot_measure_cdfs
+    from cadon_viz.eval.metrics import metric_lines
     from cadon_viz.eval.outcomes import ERRORS_FILE, Scored, pairs_key, save_scored
     from cadon_viz.eval.pairs import evaluation_pairs, same_instance
 
@@ -128,23 +129,7 @@ def correspondence(
     atomic_write_text(out / "metrics.json", json.dumps(metrics, indent=1) + "\n")
     save_scored(out / ERRORS_FILE, Scored("correspondence", keys, per_pair, shared))
     _record(out)
-    for kind, per_method in metrics.items():
-        if kind == "paired":
-            continue
-        for name, m in per_method.items():
-            lo, hi = m["ci95"]["under_0.05"]
-            print(f"{kind:30s} {name:24s} pairs={m['pairs']:5d} <0.05={m['under_0.05']:.3f} "
-                  f"[{lo:.3f}, {hi:.3f}] median={m['median']:.4f} auc={m['auc_0.10']:.3f}")
-            if "false_positives" in m:
-                print(f"{'':30s} {'':24s} false positives={m['false_positives']['mean']:.4f} "
-                      f"(object pixels {m['false_positives_masked']['mean']:.4f}) true-match "
-                      f"distance={m['true_match_distance']['mean']:.3f} "
-                      f"3D={m['error_3d_cm']['median']:.1f} cm (means; 3D median)")
-    for kind, table in metrics["paired"].items():
-        for label, d in table.items():
-            f = d["under_0.05"]
-            print(f"{kind:30s} {label:24s} <0.05 difference {f['difference']:+.3f} "
-                  f"[{f['low']:+.3f}, {f['high']:+.3f}] (paired, same pairs)")
+    print("\n".join(metric_lines(metrics)))
     print(f"wrote {out / 'cdf.png'}, {out / 'metrics.json'} and {ERRORS_FILE}")
     return 0
 

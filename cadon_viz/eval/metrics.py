@@ -37,3 +37,29 @@ def summarise(errors: np.ndarray) -> dict[str, float]:
     out[f"auc_{AUC_MAX:.2f}"] = area_under_cdf(e)
     out["pairs"] = int(e.size)
     return out
+
+
+def metric_lines(metrics: dict) -> list[str]:
+    """The lines ``eval correspondence`` prints of its metrics.json: each method's figures
+    per target kind, then each paired difference within 0.05."""
+    lines = []
+    for kind, per_method in metrics.items():
+        if kind == "paired":
+            continue
+        for name, m in per_method.items():
+            lo, hi = m["ci95"]["under_0.05"]
+            lines.append(f"{kind:30s} {name:24s} pairs={m['pairs']:5d} "
+                         f"<0.05={m['under_0.05']:.3f} [{lo:.3f}, {hi:.3f}] "
+                         f"median={m['median']:.4f} auc={m['auc_0.10']:.3f}")
+            if "false_positives" in m:
+                lines.append(f"{'':30s} {'':24s} false positives="
+                             f"{m['false_positives']['mean']:.4f} (object pixels "
+                             f"{m['false_positives_masked']['mean']:.4f}) true-match distance="
+                             f"{m['true_match_distance']['mean']:.3f} "
+                             f"3D={m['error_3d_cm']['median']:.1f} cm (means; 3D median)")
+    for kind, table in metrics.get("paired", {}).items():
+        for label, d in table.items():
+            f = d["under_0.05"]
+            lines.append(f"{kind:30s} {label:24s} <0.05 difference {f['difference']:+.3f} "
+                         f"[{f['low']:+.3f}, {f['high']:+.3f}] (paired, same pairs)")
+    return lines
