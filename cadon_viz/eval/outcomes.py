@@ -123,8 +123,8 @@ def landing_scored(results: Sequence, clicks: Sequence, targets: Sequence) -> Sc
     """What ``eval landing`` keeps of its results: every search a model was scored with."""
     key = clicks_key(clicks, targets)
     training = np.array([c.training for c in clicks], dtype=bool)
-    arrays = {part: {r.model: getattr(r, field) for r in results
-                     if getattr(r, field) is not None}
+    arrays = {part: {r.model: np.asarray(getattr(r, field), np.int8) for r in results
+                     if getattr(r, field) is not None}  # outcome codes -1..4
               for part, field in LANDING_PARTS.items()}
     arrays = {part: methods for part, methods in arrays.items() if methods}
     return Scored("landing", dict.fromkeys(arrays, key), arrays,
