@@ -33,6 +33,21 @@ def tiny_sim(tmp_path_factory):
     return root
 
 
+@pytest.fixture(scope="session")
+def tiny_don(tiny_sim, tmp_path_factory):
+    """A DON trained for one step on ``tiny_sim`` (ResNet-18 from random weights), once per
+    test session: its run folder, named ``don`` (so its method name is ``don``); read only."""
+    from cadon_viz.model.network import NetworkConfig
+    from cadon_viz.train.config import TrainConfig
+    from cadon_viz.train.loop import run_training
+
+    run = tmp_path_factory.mktemp("tiny_don") / "don"
+    run_training(tiny_sim, run, "don", TrainConfig(
+        iterations=1, network=NetworkConfig(backbone="resnet18", imagenet=False)),
+        progress=False)
+    return run
+
+
 @pytest.fixture(scope="module")
 def browser():
     """Headless Debian chromium (``cadon_viz.testing.launch_chromium``), one per test module."""

@@ -19,20 +19,13 @@ spec.loader.exec_module(sweep)
 
 
 @pytest.fixture(scope="module")
-def model_and_keypoints(tiny_sim, tmp_path_factory):
-    from cadon_viz.model.network import NetworkConfig
-    from cadon_viz.train.config import TrainConfig
-    from cadon_viz.train.loop import run_training
-
+def model_and_keypoints(tiny_sim, tiny_don, tmp_path_factory):
     root = tmp_path_factory.mktemp("context_sweep")
-    run_training(tiny_sim, root / "don", "don", TrainConfig(
-        iterations=1, network=NetworkConfig(backbone="resnet18", imagenet=False)),
-        progress=False)
     keypoints = root / "keypoints.json"
     with pytest.raises(SystemExit) as e:
         main(["benchmark", str(tiny_sim), "--out", str(keypoints), "--frames-per-scene", "2"])
     assert e.value.code == 0
-    return root / "don", keypoints
+    return tiny_don, keypoints
 
 
 def test_the_sweep_pairs_every_setting_with_the_plain_and_the_default_search(

@@ -15,16 +15,9 @@ demo_click = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(demo_click)
 
 
-def test_the_click_lands_somewhere_for_every_model_search_and_target(tiny_sim, tmp_path,
+def test_the_click_lands_somewhere_for_every_model_search_and_target(tiny_sim, tiny_don,
                                                                      capsys):
-    from cadon_viz.model.network import NetworkConfig
-    from cadon_viz.train.config import TrainConfig
-    from cadon_viz.train.loop import run_training
-
-    run_training(tiny_sim, tmp_path / "don", "don", TrainConfig(
-        iterations=1, network=NetworkConfig(backbone="resnet18", imagenet=False)),
-        progress=False)
-    demo_click.main(tiny_sim, [tmp_path / "don"], radii=(0.0175,))
+    demo_click.main(tiny_sim, [tiny_don], radii=(0.0175,))
     result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     ds = Dataset.open(tiny_sim)
     source, targets = demo_click.screenshot_frames(ds)

@@ -112,17 +112,10 @@ def test_a_describer_that_copies_the_truth_lands_on_the_clicked_instance(tiny_si
                 assert OUTCOMES[with_context.outcomes[i, j]] == "same_instance"
 
 
-def test_landing_command_writes_table_json_and_plot(tiny_sim, tmp_path, capsys):
-    from cadon_viz.model.network import NetworkConfig
-    from cadon_viz.train.config import TrainConfig
-    from cadon_viz.train.loop import run_training
-
-    run_training(tiny_sim, tmp_path / "don", "don", TrainConfig(
-        iterations=1, network=NetworkConfig(backbone="resnet18", imagenet=False)),
-        progress=False)
+def test_landing_command_writes_table_json_and_plot(tiny_sim, tiny_don, tmp_path, capsys):
     out = tmp_path / "landing"
     with pytest.raises(SystemExit) as e:
-        main(["eval", "landing", str(tiny_sim), "--models", str(tmp_path / "don"), "--daisy",
+        main(["eval", "landing", str(tiny_sim), "--models", str(tiny_don), "--daisy",
               "--out", str(out), "--frames-per-scene", "1", "--clicks-per-frame", "2",
               "--clutter-scales", "2", "--reference", "DAISY", "--object-context", "2"])
     assert e.value.code == 0

@@ -28,19 +28,12 @@ def run(*argv: str) -> None:
 
 
 @pytest.fixture(scope="module")
-def runs(tiny_sim, tmp_path_factory):
+def runs(tiny_sim, tiny_don, tmp_path_factory):
     """One evaluation of a model beside DAISY (DAISY the reference), one of DAISY alone."""
-    from cadon_viz.model.network import NetworkConfig
-    from cadon_viz.train.config import TrainConfig
-    from cadon_viz.train.loop import run_training
-
     root = tmp_path_factory.mktemp("pair")
-    run_training(tiny_sim, root / "don", "don", TrainConfig(
-        iterations=1, network=NetworkConfig(backbone="resnet18", imagenet=False)),
-        progress=False)
     run("benchmark", str(tiny_sim), "--out", str(root / "keypoints.json"),
         "--frames-per-scene", "8")  # 9 multi-object pairs (tiny has no held-out sequence)
-    for name, models in (("both", ["--models", str(root / "don"), "--reference", "DAISY"]),
+    for name, models in (("both", ["--models", str(tiny_don), "--reference", "DAISY"]),
                          ("daisy", [])):
         run("eval", "correspondence", "--benchmark", str(root / "keypoints.json"), "--daisy",
             "--max-pairs", "40", "--out", str(root / name / "c"), *models)

@@ -57,15 +57,8 @@ def test_votes_are_segment_means_and_the_pick_stays_in_the_best_segment():
     assert vote.vote_match(score, none, vote.segment_votes(none, likeness), None) == (1, 2)
 
 
-def test_the_script_scores_every_rule_on_the_same_clicks(tiny_sim, tmp_path):
-    from cadon_viz.model.network import NetworkConfig
-    from cadon_viz.train.config import TrainConfig
-    from cadon_viz.train.loop import run_training
-
-    run_training(tiny_sim, tmp_path / "don", "don", TrainConfig(
-        iterations=1, network=NetworkConfig(backbone="resnet18", imagenet=False)),
-        progress=False)
-    vote.main(tiny_sim, tmp_path / "don", out=tmp_path / "vote", softs=(2.0,))
+def test_the_script_scores_every_rule_on_the_same_clicks(tiny_sim, tiny_don, tmp_path):
+    vote.main(tiny_sim, tiny_don, out=tmp_path / "vote", softs=(2.0,))
     rows = json.loads((tmp_path / "vote" / "vote.json").read_text())["rows"]
     assert list(rows) == ["plain", "context", "depth-pick", "depth-soft 2", "truth-pick",
                           "truth-soft 2"]
