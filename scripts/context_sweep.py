@@ -29,13 +29,8 @@ from cadon_viz.data import Dataset
 from cadon_viz.data.foreground import frame_above_table
 from cadon_viz.data.keypoints import load_keypoints
 from cadon_viz.eval.intervals import paired_differences, query_clusters
-from cadon_viz.eval.landing import (
-    OUTCOMES,
-    category_rate,
-    outcome,
-    paired_rate_difference,
-    sample_clicks,
-)
+from cadon_viz.eval.landing import outcome, sample_clicks
+from cadon_viz.eval.landing_rates import OUTCOMES, category_rate, paired_rate_difference
 from cadon_viz.eval.methods import load_methods
 from cadon_viz.eval.pairs import evaluation_pairs, pair_error
 from cadon_viz.model.context import (

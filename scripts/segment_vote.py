@@ -30,13 +30,8 @@ from tqdm import tqdm
 
 from cadon_viz.data import Dataset
 from cadon_viz.data.foreground import frame_above_table
-from cadon_viz.eval.landing import (
-    OUTCOMES,
-    category_rate,
-    outcome,
-    paired_rate_difference,
-    sample_clicks,
-)
+from cadon_viz.eval.landing import outcome, sample_clicks
+from cadon_viz.eval.landing_rates import OUTCOMES, category_rate, paired_rate_difference
 from cadon_viz.eval.methods import load_methods
 from cadon_viz.model.context import ObjectContext, clicked_object, context_image, likeness_image
 from cadon_viz.model.scale import describe_as

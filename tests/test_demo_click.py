@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 from cadon_viz.data import Dataset
-from cadon_viz.eval.landing import OUTCOMES
+from cadon_viz.eval.landing_rates import OUTCOMES
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "demo_click.py"
 spec = importlib.util.spec_from_file_location("demo_click", SCRIPT)

@@ -13,15 +13,12 @@ import torch
 from cadon_viz.cli import main
 from cadon_viz.data import Dataset
 from cadon_viz.data.scene import ObjectInfo
-from cadon_viz.eval.landing import (
+from cadon_viz.eval.landing import landing, main_object, outcome, sample_clicks
+from cadon_viz.eval.landing_rates import (
     OUTCOMES,
     LandingResult,
     category_rate,
-    landing,
-    main_object,
-    outcome,
     paired_rate_difference,
-    sample_clicks,
 )
 from cadon_viz.model.context import ObjectContext
 

@@ -13,15 +13,8 @@ import torch
 from cadon_viz.cli import main
 from cadon_viz.data import Dataset
 from cadon_viz.data.scene import ObjectInfo
-from cadon_viz.eval.landing import (
-    OUTCOMES,
-    Click,
-    LandingResult,
-    Target,
-    landing,
-    nearest_pixel,
-    sample_clicks,
-)
+from cadon_viz.eval.landing import Click, Target, landing, nearest_pixel, sample_clicks
+from cadon_viz.eval.landing_rates import OUTCOMES, LandingResult
 from cadon_viz.eval.landing_split import (
     SPLITS,
     category_areas,

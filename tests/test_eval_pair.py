@@ -135,3 +135,17 @@ def test_saved_results_round_trip_and_a_bad_file_is_named(tmp_path):
         load_scored(tmp_path / "bad.npz")
     with pytest.raises(UserError, match="no such file"):
         load_scored(tmp_path / "missing.npz")
+
+
+def test_pairing_loads_no_network_code():
+    """`eval pair` reads saved files only: its command table and the pairing code stay free
+    of torch, so pairing takes about a second, not the seconds torch takes to load."""
+    import subprocess
+    import sys
+
+    code = ("import sys; import cadon_viz.eval.commands, cadon_viz.eval.pair_commands, "
+            "cadon_viz.eval.pair_runs; print(sorted(m for m in ('torch', 'open3d', 'viser') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip() == "[]"

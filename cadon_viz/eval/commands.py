@@ -300,7 +300,8 @@ def landing(
     from cadon_viz.data.files import atomic_write_text
     from cadon_viz.errors import UserError, at_least, writable_dir
     from cadon_viz.eval.landing import landing as land
-    from cadon_viz.eval.landing import markdown_table, plot_landing, sample_clicks
+    from cadon_viz.eval.landing import sample_clicks
+    from cadon_viz.eval.landing_rates import markdown_table, plot_landing
     from cadon_viz.eval.landing_split import (
         landing_splits,
         main_rows,
@@ -374,43 +375,6 @@ def benchmark(
     multi = len(evaluation_pairs(content, "multi_object"))
     print(f"wrote {out}: {len(content.images)} images, {len(content.keypoints)} keypoints, "
           f"{single} single-object and {multi} multi-object evaluation pairs")
-    return 0
-
-
-def pair(
-    reference: str,
-    models: tuple[str, ...],
-    seed: int = 0,
-    out: Path | None = None,
-) -> int:
-    """Paired differences of methods scored by different evaluations, on the pairs or clicks
-    both scored (each run's errors.npz or outcomes.npz).
-
-    A model evaluated alone is paired with a reference evaluated earlier, without describing
-    the reference's images again; the figures are those the evaluation reports within one
-    run (same bootstrap, held-out clicks only).
-
-    Args:
-        reference: ``NAME=FOLDER``: a method and the ``--out`` folder of the `cadon-viz eval
-            correspondence` or `eval landing` run that scored it.
-        models: ``NAME=FOLDER`` each, paired with the reference.
-        seed: Seed of the bootstrap (the evaluations' default, 0, repeats their intervals).
-        out: Optional JSON file for the differences.
-    """
-    import json
-
-    from cadon_viz.data.files import atomic_write_text
-    from cadon_viz.errors import writable_file
-    from cadon_viz.eval.pair_runs import markdown, open_named, pair_methods
-
-    if out is not None:
-        writable_file(out)
-    paired = pair_methods(open_named(reference), [open_named(m) for m in models], seed)
-    print(markdown(paired))
-    if out is not None:
-        atomic_write_text(out, json.dumps(paired, indent=1) + "\n")
-        print(f"wrote {out}")
-    print(json.dumps(paired))
     return 0
 
 

@@ -25,14 +25,8 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from cadon_viz.data.scene import Dataset
-from cadon_viz.eval.landing import (
-    OUTCOMES,
-    Click,
-    LandingResult,
-    Target,
-    main_object,
-    paired_table,
-)
+from cadon_viz.eval.landing import Click, Target, main_object
+from cadon_viz.eval.landing_rates import OUTCOMES, LandingResult, paired_table
 
 SPLITS: dict[str, str] = {
     "held_out_instance": "clicked instance held out of training",

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from cadon_viz.model.context import ObjectContext
+from cadon_viz.model.context_settings import ObjectContext
 
 CONTEXT_SUFFIX = "+context"
 """Added to a method's name for the same descriptors searched with the object context."""

@@ -62,7 +62,7 @@ class Scored:
             (``single_object``, ``multi_object``); landing parts are searches (``clicks``,
             ``clicks_above_table``, ``clicks_object_pixels``), all on the same clicks.
         arrays: Part -> method name -> array: a correspondence error per pair, or a landing
-            outcome per click and clutter frame (:data:`cadon_viz.eval.landing.OUTCOMES`).
+            outcome per click and clutter frame (:data:`cadon_viz.eval.landing_rates.OUTCOMES`).
         extra: Part -> name -> array shared by the part's methods: the pairs' query
             clusters (``clusters``), the clicks' training flags (``training``).
     """
@@ -116,7 +116,7 @@ def load_scored(path: Path) -> Scored:
 
 LANDING_PARTS = {"clicks": "outcomes", "clicks_above_table": "foreground_outcomes",
                  "clicks_object_pixels": "masked_outcomes"}
-"""Landing part -> the :class:`~cadon_viz.eval.landing.LandingResult` field it keeps."""
+"""Landing part -> the :class:`~cadon_viz.eval.landing_rates.LandingResult` field it keeps."""
 
 
 def landing_scored(results: Sequence, clicks: Sequence, targets: Sequence) -> Scored:

@@ -5,7 +5,7 @@ landing`` run and that run's ``--out`` folder (its errors.npz or outcomes.npz,
 :mod:`cadon_viz.eval.outcomes`). The differences are those the evaluations take within one
 run, on the pairs or clicks both scored: correspondence as
 :func:`cadon_viz.eval.intervals.paired_differences` (query keypoints resampled whole), clicks
-as :func:`cadon_viz.eval.landing.paired_rate_difference` over the held-out clicks.
+as :func:`cadon_viz.eval.landing_rates.paired_rate_difference` over the held-out clicks.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import numpy as np
 
 from cadon_viz.errors import UserError
 from cadon_viz.eval.intervals import paired_differences
-from cadon_viz.eval.landing import LandingResult, paired_rate_difference
+from cadon_viz.eval.landing_rates import LandingResult, paired_rate_difference
 from cadon_viz.eval.outcomes import ERRORS_FILE, LANDING_FILE, Scored, load_scored
 
 
