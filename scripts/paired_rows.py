@@ -6,14 +6,16 @@
 
 Each run is the ``--out`` folder of one ``cadon-viz eval correspondence`` (one training seed),
 named ``SET:SEED``, optionally followed by ``,FOLDER`` of a ``cadon-viz eval landing`` of the
-same models. Per run the table shows the two models' fractions within 0.05 (multi- and
-single-object pairs) and the paired difference with its 95% bootstrap interval (metrics.json
-``paired``), and with a landing folder the same for the clicks on the clicked category, with
-the plain search and with the search above the table (landing.json ``paired`` and its
-``depth_foreground`` split, left out where a landing holds no such pair: ``eval landing``
-pairs a clutter scale with its own model in the main rows only); per set with two or more
-seeds the mean +- standard deviation over seeds and a t-interval of the mean. The last line
-printed is JSON.
+same models; or, for models evaluated apart, ``SET:SEED=PAIRED.json[,PAIRED.json]``: the
+``--out`` files of ``cadon-viz eval pair`` over their correspondence and landing folders
+(each holds the two figures and their paired difference). Per run the table shows the two
+models' fractions within 0.05 (multi- and single-object pairs) and the paired difference with
+its 95% bootstrap interval (metrics.json ``paired``), and with a landing folder the same for
+the clicks on the clicked category, with the plain search and with the search above the table
+(landing.json ``paired`` and its ``depth_foreground`` split, left out where a landing holds
+no such pair: ``eval landing`` pairs a clutter scale with its own model in the main rows
+only); per set with two or more seeds the mean +- standard deviation over seeds and a
+t-interval of the mean. The last line printed is JSON.
 """
 
 from __future__ import annotations
@@ -78,10 +80,21 @@ def landing_row(landing: dict, label: str, kind: str) -> dict | None:
             "model": table["models"][model]["category"], **paired}
 
 
+def pair_file_row(paired: dict, label: str, kind: str) -> dict | None:
+    """The same row from an ``eval pair`` output: correspondence kinds' ``under_0.05``, the
+    clicks' ``category`` (``clicks_above_table`` as the pair names that search)."""
+    part = paired.get(label, {}).get(kind)
+    if part is None:
+        return None
+    figure = part.get("under_0.05", part.get("category"))
+    return {k: figure[k] for k in ("reference", "model", "difference", "low", "high")}
+
+
 def read_json(path: Path, command: str) -> dict:
     if not path.is_file():
+        target = path if command == "pair" else path.parent
         raise SystemExit(f"ERROR {path}: no {path.name} (run cadon-viz eval {command} --out "
-                         f"{path.parent} first)")
+                         f"{target} first)")
     return json.loads(path.read_text())
 
 
@@ -89,15 +102,26 @@ def main(args: Args) -> None:
     rows: dict = {}
     for text in args.runs:
         set_name, seed, folder, landing_folder = parse_run(text)
-        sources = [(folder / "metrics.json", "correspondence", KINDS, run_row)]
-        if landing_folder is not None:
-            sources.append((landing_folder / "landing.json", "landing", CLICKS, landing_row))
+        sources = []
+        for source in (folder, landing_folder):
+            if source is None:
+                continue
+            if source.suffix == ".json":  # an `eval pair` output: kinds and clicks as named
+                sources.append((source, "pair", (*KINDS, *CLICKS), pair_file_row))
+            elif source is folder:
+                sources.append((folder / "metrics.json", "correspondence", KINDS, run_row))
+            else:
+                sources.append((source / "landing.json", "landing", CLICKS, landing_row))
         for path, command, kinds, read_row in sources:
             data = read_json(path, command)
+            if command == "pair" and not any(read_row(data, args.label, k) for k in kinds):
+                raise SystemExit(f"ERROR {path}: no paired {args.label!r} (it pairs "
+                                 f"{', '.join(data) or 'nothing'})")
             for kind in kinds:
                 row = read_row(data, args.label, kind)
-                if row is None and kind == "clicks_above_table":
-                    continue  # pairs --reference alone takes in splits: the column is left out
+                if row is None and (kind == "clicks_above_table" or command == "pair"):
+                    continue  # pairs --reference alone takes in splits; a pair file holds
+                    # correspondence or clicks: the column is left out
                 if row is None:
                     raise SystemExit(f"ERROR {path}: no paired {args.label!r} for {kind}")
                 rows.setdefault(set_name, {}).setdefault(seed, {})[kind] = row

@@ -56,7 +56,12 @@ def test_a_model_paired_across_runs_repeats_the_in_run_differences(runs, capsys)
     stats = paired["don - DAISY"]["multi_object"]
     in_run = metrics["paired"]["multi_object"]["don - DAISY"]
     assert {"under_0.05", "median", "auc_0.10"} <= set(stats)
-    assert {k: in_run[k] for k in stats} == stats  # same figures, same bootstrap
+    interval = ("difference", "low", "high")
+    assert {k: in_run[k] for k in stats} == {  # same figures, same bootstrap
+        k: {f: v[f] for f in interval} for k, v in stats.items()}
+    for name, figure in stats.items():  # each method's own figure beside the difference
+        assert figure["reference"] == metrics["multi_object"]["DAISY"][name]
+        assert figure["model"] == metrics["multi_object"]["don"][name]
     assert stats["median"]["difference"] != 0 and stats["median"]["low"] < stats["median"][
         "high"]  # a difference with an interval, not two zeros
 
@@ -65,11 +70,13 @@ def test_a_model_paired_across_runs_repeats_the_in_run_differences(runs, capsys)
                        "--models", f"don={runs / 'both' / 'l'}", "--out",
                        str(runs / "paired.json"))
     clicks = paired["don - DAISY"]
-    assert clicks["clicks"]["category"] == landing["paired"]["don - DAISY"]
-    above = landing["splits"]["depth_foreground"]["paired"]["don - DAISY"]
-    assert clicks["clicks_above_table"]["category"] == above
-    on_objects = landing["splits"]["object_pixels"]["paired"]["don - DAISY"]
-    assert clicks["clicks_object_pixels"]["category"] == on_objects
+    tables = {"clicks": landing, "clicks_above_table": landing["splits"]["depth_foreground"],
+              "clicks_object_pixels": landing["splits"]["object_pixels"]}
+    for part, table in tables.items():
+        figure = clicks[part]["category"]
+        assert {f: figure[f] for f in interval} == table["paired"]["don - DAISY"]
+        assert figure["reference"] == pytest.approx(table["models"]["DAISY"]["category"])
+        assert figure["model"] == pytest.approx(table["models"]["don"]["category"])
     assert any(clicks[part]["category"]["difference"] != 0 for part in clicks)
     assert json.loads((runs / "paired.json").read_text()) == paired
 

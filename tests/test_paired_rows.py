@@ -91,3 +91,30 @@ def test_missing_metrics_or_label_name_the_file(tmp_path):
     assert out.returncode != 0 and "no paired 'other - ref'" in out.stderr
     out = run("--label", LABEL, "--runs", "a=x")
     assert out.returncode != 0 and "expected SET:SEED=FOLDER[,LANDING]" in out.stderr
+
+
+def test_a_run_paired_by_eval_pair_gives_the_same_row(tmp_path):
+    """Models evaluated apart are read from `cadon-viz eval pair` outputs: the same row as
+    the metrics.json and landing.json of one evaluation would give."""
+    write_metrics(tmp_path / "s0", (0.10, 0.14), (0.40, 0.41))
+    write_landing(tmp_path / "l0", (0.40, 0.45), (0.50, 0.60))
+    together = run("--label", LABEL, "--runs", f"a:0={tmp_path / 's0'},{tmp_path / 'l0'}")
+
+    def figure(ref: float, new: float, spread: float) -> dict:
+        d = new - ref
+        return {"difference": d, "low": d - spread, "high": d + spread, "reference": ref,
+                "model": new}
+
+    corr = {LABEL: {"multi_object": {"under_0.05": figure(0.10, 0.14, 0.01),
+                                     "median": figure(0.2, 0.1, 0.01)},
+                    "single_object": {"under_0.05": figure(0.40, 0.41, 0.01)}}}
+    land = {LABEL: {"clicks": {"category": figure(0.40, 0.45, 0.02)},
+                    "clicks_above_table": {"category": figure(0.50, 0.60, 0.02)}}}
+    (tmp_path / "pc.json").write_text(json.dumps(corr))
+    (tmp_path / "pl.json").write_text(json.dumps(land))
+    apart = run("--label", LABEL, "--runs", f"a:0={tmp_path / 'pc.json'},{tmp_path / 'pl.json'}")
+    assert apart.returncode == 0, apart.stderr
+    assert apart.stdout.splitlines()[:3] == together.stdout.splitlines()[:3]
+    out = run("--label", "other - ref", "--runs", f"a:0={tmp_path / 'pc.json'}")
+    assert out.returncode != 0 and "pc.json: no paired 'other - ref' (it pairs new - ref)" in \
+        out.stderr

@@ -19,6 +19,7 @@ import numpy as np
 from cadon_viz.errors import UserError
 from cadon_viz.eval.intervals import paired_differences
 from cadon_viz.eval.landing_rates import LandingResult, paired_rate_difference
+from cadon_viz.eval.metrics import summarise
 from cadon_viz.eval.outcomes import ERRORS_FILE, LANDING_FILE, Scored, load_scored
 
 
@@ -71,20 +72,26 @@ def _parts(named: Named) -> dict[str, tuple[Scored, np.ndarray]]:
 
 def pair_part(part: str, reference: tuple[Scored, np.ndarray], model: tuple[Scored, np.ndarray],
               seed: int = 0) -> dict[str, dict[str, float]]:
-    """``model - reference`` on one part, as the evaluation reports it within one run.
+    """``model - reference`` on one part, as the evaluation reports it within one run, with
+    each method's own figure beside the difference (``reference``, ``model``).
 
-    Correspondence parts give ``{statistic: {difference, low, high}}``; landing parts give
-    ``{"category": {difference, low, high}}`` (the rate of matches on the clicked category).
+    Correspondence parts give ``{statistic: {difference, low, high, reference, model}}``;
+    landing parts give ``{"category": {...}}`` (the rate of matches on the clicked category).
     """
     (ref_file, ref), (_, values) = reference, model
     if ref_file.what == "correspondence":
         clusters = ref_file.extra.get(part, {}).get("clusters")
-        return paired_differences(ref, values, seed=seed, clusters=clusters)
+        paired = paired_differences(ref, values, seed=seed, clusters=clusters)
+        own = summarise(ref), summarise(values)
+        return {name: {**d, "reference": own[0][name], "model": own[1][name]}
+                for name, d in paired.items()}
     held = ~ref_file.extra[part]["training"]
     ref_result = LandingResult("reference", ref).subset(held)
     model_result = LandingResult("model", values).subset(held)
-    return {"category": paired_rate_difference(model_result.hits, ref_result.hits,
-                                               ref_result.totals, seed=seed)}
+    rates = [float(r.hits.sum() / max(r.totals.sum(), 1)) for r in (ref_result, model_result)]
+    return {"category": {**paired_rate_difference(model_result.hits, ref_result.hits,
+                                                  ref_result.totals, seed=seed),
+                         "reference": rates[0], "model": rates[1]}}
 
 
 def pair_methods(reference: Named, models: Sequence[Named], seed: int = 0
@@ -116,13 +123,16 @@ def pair_methods(reference: Named, models: Sequence[Named], seed: int = 0
 
 def markdown(paired: Mapping[str, Mapping[str, Mapping[str, Mapping[str, float]]]],
              figures: Sequence[str] = ("under_0.05", "category")) -> str:
-    """One row per pairing and part: the difference of each figure with its 95% interval."""
-    lines = ["| pairing | part | figure | difference [95%] |", "|---|---|---|---|"]
+    """One row per pairing and part: each figure of the reference and the model, and their
+    difference with its 95% interval."""
+    lines = ["| pairing | part | figure | reference -> model | difference [95%] |",
+             "|---|---|---|---|---|"]
     for label, parts in paired.items():
         for part, stats in parts.items():
             for figure in figures:
                 if figure in stats:
                     d = stats[figure]
-                    lines.append(f"| {label} | {part} | {figure} | {d['difference']:+.3f} "
+                    lines.append(f"| {label} | {part} | {figure} | {d['reference']:.3f} -> "
+                                 f"{d['model']:.3f} | {d['difference']:+.3f} "
                                  f"[{d['low']:+.3f}, {d['high']:+.3f}] |")
     return "\n".join(lines)
