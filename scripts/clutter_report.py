@@ -24,6 +24,20 @@ NAMES = {"don-d16": "DON (paper's training)", "don-soft-d16": "DON+Soft (paper's
          "don-clutter-d16": "DON + clutter recipe",
          "don-soft-clutter-d16": "DON+Soft + clutter recipe"}
 PAIRED = ("don-soft-clutter-d16 - don-clutter-d16", "don-d16 - don-clutter-d16")
+"""The pairings reported, each also with the same query setting on both sides (the clutter
+scale and the object context: ``A@clutter2+context - B@clutter2+context``)."""
+
+
+def reported(label: str) -> bool:
+    """Whether ``label`` is one of :data:`PAIRED`, alone or with one setting on both sides."""
+    model, _, reference = label.partition(" - ")
+    for pair in PAIRED:
+        base_model, _, base_reference = pair.partition(" - ")
+        if model.startswith(base_model) and reference.startswith(base_reference):
+            setting = model[len(base_model):]
+            if setting == reference[len(base_reference):] and (not setting or setting[0] in "@+"):
+                return True
+    return False
 
 
 def spread(values: list[float]) -> dict:
@@ -103,7 +117,7 @@ def section(set_name: str, data: dict, extra: dict) -> tuple[list[str], dict]:
         summary["models"].setdefault(f"{name} (committed)", {**fig["under_0.05"],
                                                              "landing": fig["landing"]})
     for label, kinds in data["paired"].items():
-        if label in PAIRED:
+        if reported(label):
             summary["paired"][label] = {k: {**spread(v), "paired": True}
                                         for k, v in kinds.items()}
     lines = [f"### {set_name} (seeds {', '.join(map(str, data['seeds']))})", "",
