@@ -18,6 +18,7 @@ from cadon_viz.eval.landing_rates import OUTCOMES, LandingResult
 from cadon_viz.eval.landing_split import (
     SPLITS,
     category_areas,
+    category_splits,
     held_out_instances,
     landing_splits,
     main_rows,
@@ -130,7 +131,9 @@ def test_splits_of_a_truth_and_a_constant_model(held_out_sim):
                for name, by in (("truth", True), ("constant", False))]
     data = landing_splits(results, clicks, targets, training_objects(held_out_sim), "truth")
     splits = data["splits"]
-    assert set(splits) == set(SPLITS)
+    held_cats = sorted({c.clicked.category for c in clicks if not c.training})
+    by_category = {f"category_{c}" for c in held_cats}
+    assert set(splits) == set(SPLITS) | by_category
     held, trained = splits["held_out_instance"], splits["training_instance"]
     assert held["clicks"] + trained["clicks"] == len(clicks) and min(
         held["clicks"], trained["clicks"]) > 0
@@ -147,7 +150,14 @@ def test_splits_of_a_truth_and_a_constant_model(held_out_sim):
     summaries, _ = main_rows(results, clicks, "truth")
     assert sum(areas) == summaries["truth"]["matches"]  # the bins split the held-out matches
     assert summaries["truth"]["clicks"] == data["clicks"]["held_out_sequences"]
+    rows = [splits[k]["models"]["constant"] for k in sorted(by_category)]
+    assert sum(r["clicks"] for r in rows) == summaries["constant"]["clicks"]
+    assert sum(r["matches"] for r in rows) == summaries["constant"]["matches"]
+    for name in held_cats:  # each row holds its category's held-out clicks, and only those
+        kept = [c for c in clicks if not c.training and c.clicked.category == name]
+        assert splits[f"category_{name}"]["clicks"] == len(kept)
     text = split_table(data)
+    assert f"| clicked category: {held_cats[0]} | truth |" in text
     assert "| clicked instance held out of training | truth |" in text
     assert "| search over object pixels only | constant - truth |" in text
     assert sum(splits["object_pixels"]["models"]["truth"][k] for k in OUTCOMES) == \
@@ -165,5 +175,24 @@ def test_landing_command_writes_the_splits_beside_the_unchanged_rows(held_out_si
     none, with_ = (json.loads((out / f / "landing.json").read_text()) for f in ("none", "with"))
     assert none["models"] == with_["models"]  # the held-out figures stay as they were
     assert with_["clicks"]["training_sequences"] > 0 == none["clicks"]["training_sequences"]
-    assert set(with_["splits"]) == set(SPLITS) and len(with_["area_terciles_px"]) == 2
+    assert set(SPLITS) <= set(with_["splits"]) and len(with_["area_terciles_px"]) == 2
+    assert any(k.startswith("category_") for k in with_["splits"])
     assert "**Splits**" in (out / "with" / "landing.md").read_text()
+
+
+def test_each_clicked_category_is_scored_on_its_held_out_clicks_alone():
+    book = OBJECTS[3]
+    clicks = [Click("s", 0, (0, 0), CAN), Click("s", 1, (0, 0), CAN),
+              Click("t", 0, (0, 0), book), Click("u", 0, (0, 0), book, training=True)]
+    # outcome codes per click and target: the cans land on their category, the book on the
+    # background once of twice, the training click (left out) on the other category
+    codes = np.array([[0, 1], [1, -1], [4, 0], [2, 2]])
+    rows = category_splits([LandingResult("m", codes), LandingResult("r", np.zeros_like(codes))],
+                           clicks, "r")
+    assert set(rows) == {"category_can", "category_book"}
+    can, book_row = rows["category_can"], rows["category_book"]
+    assert (can["clicks"], can["models"]["m"]["matches"], can["models"]["m"]["category"]) == (
+        2, 3, 1.0)
+    assert (book_row["clicks"], book_row["models"]["m"]["category"]) == (1, 0.5)
+    assert book_row["models"]["m"]["background"] == 0.5
+    assert book_row["paired"]["m - r"]["difference"] == pytest.approx(-0.5)

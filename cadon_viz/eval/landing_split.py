@@ -1,10 +1,11 @@
-"""The clutter diagnosis of ``cadon-viz eval landing``, split three ways.
+"""The clutter diagnosis of ``cadon-viz eval landing``, split four ways.
 
 Each split is the landing table of :mod:`cadon_viz.eval.landing` on part of the clicks or of
 the matches, with the same bootstrap over clicks and paired differences to the reference:
 
 * by the clicked instance: ``held_out_instance`` (no training sequence shows it) and
   ``training_instance`` (clicks of every source, the training-sequence clicks included);
+* by the clicked category (held-out clicks): ``category_NAME``;
 * by the clicked category's visible pixel area in the clutter frame (all its instances
   there), in three bins at the terciles of the held-out clicks' scored matches:
   ``area_small``, ``area_medium``, ``area_large``;
@@ -39,7 +40,27 @@ SPLITS: dict[str, str] = {
     "object_pixels_training_instance": "object pixels only, training instance",
     "depth_foreground": "search over pixels above the table plane (from depth, no labels)",
 }
-"""Key in ``landing.json["splits"]`` -> what the row holds."""
+"""Key in ``landing.json["splits"]`` -> what the row holds; besides these, one
+``category_NAME`` row per clicked category (:func:`category_splits`)."""
+
+CATEGORY_PREFIX = "category_"
+
+
+def split_label(key: str) -> str:
+    """What the split ``key`` holds, in words."""
+    if key in SPLITS:
+        return SPLITS[key]
+    return f"clicked category: {key.removeprefix(CATEGORY_PREFIX)}"
+
+
+def category_splits(results: Sequence[LandingResult], clicks: Sequence[Click], reference: str,
+                    seed: int = 0) -> dict[str, dict[str, object]]:
+    """``{"category_NAME": row}``: the held-out clicks on each clicked category apart, so a
+    category whose held-out instance looks unlike its training instances shows by itself."""
+    base = ~np.array([c.training for c in clicks], dtype=bool)
+    names = np.array([str(c.clicked.category) for c in clicks])
+    return {f"{CATEGORY_PREFIX}{name}": _row(results, reference, seed, base & (names == name))
+            for name in sorted(set(names[base]))}
 
 
 def training_objects(dataset: Dataset) -> frozenset[str]:
@@ -135,6 +156,7 @@ def landing_splits(results: Sequence[LandingResult], clicks: Sequence[Click],
     splits: dict[str, dict] = {
         "held_out_instance": _row(results, reference, seed, held),
         "training_instance": _row(results, reference, seed, ~held),
+        **category_splits(results, clicks, reference, seed),
     }
     ranges = {"area_small": [0.0, low], "area_medium": [low, high],
               "area_large": [high, float(areas.max()) if areas.size else float("nan")]}
@@ -168,7 +190,7 @@ def split_table(data: Mapping[str, object]) -> str:
              "|---|---|---|---|---|---|---|---|---|---|"]
     paired_lines = []
     for key, row in data["splits"].items():
-        label = SPLITS[key] + (f" ({row['area_px'][0]:.0f}-{row['area_px'][1]:.0f} px)"
+        label = split_label(key) + (f" ({row['area_px'][0]:.0f}-{row['area_px'][1]:.0f} px)"
                                if "area_px" in row else "")
         for name, s in row["models"].items():
             if not s["matches"]:
