@@ -1,5 +1,6 @@
-"""Helpers for tests of generated datasets: a scene folder's digest, and the check that an
-option adding scenes left every other scene byte for byte as it was."""
+"""Helpers for tests of generated datasets: a scene folder's digest, the check that an
+option adding scenes left every other scene byte for byte as it was, and the check that no
+evaluation draws from the added scenes."""
 
 from __future__ import annotations
 
@@ -22,6 +23,21 @@ def assert_others_unchanged(with_added, without, added_prefix: str) -> None:
                                          if not s.name.startswith(added_prefix)]
     for scene in without:
         assert scene_digest(scene.path) == scene_digest(with_added.root / scene.name), scene.name
+
+
+def assert_never_evaluated(dataset, added_prefix: str, training_sequences: int = 0) -> None:
+    """No benchmark image, clutter target or click source of ``dataset`` lies in a scene
+    named ``added_prefix...``, and the benchmark still has multi-object images."""
+    from cadon_viz.eval.benchmark import build_benchmark
+    from cadon_viz.eval.landing import sample_clicks
+
+    content = build_benchmark(dataset, frames_per_scene=2)
+    assert any(i.kind == "multi_object" for i in content.images)
+    assert not any(i.scene.startswith(added_prefix) for i in content.images)
+    sources, targets, _ = sample_clicks(dataset, frames_per_scene=2, clicks_per_frame=2,
+                                        training_sequences=training_sequences)
+    assert targets and not any(t.scene.startswith(added_prefix) for t in targets)
+    assert not any(s.scene.startswith(added_prefix) for s in sources)
 
 
 def generated_with_and_without(root: Path, preset, option: str, n: int):

@@ -6,10 +6,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scene_support import assert_others_unchanged, generated_with_and_without
+from scene_support import (
+    assert_never_evaluated,
+    assert_others_unchanged,
+    generated_with_and_without,
+)
 
-from cadon_viz.eval.benchmark import build_benchmark
-from cadon_viz.eval.landing import sample_clicks
 from cadon_viz.graph.features import training_sequences
 from cadon_viz.sim import presets
 
@@ -53,14 +55,7 @@ def test_every_other_scene_is_left_as_it_was(made):
 
 
 def test_no_benchmark_pair_or_click_starts_on_them(made):
-    ds, _ = made
-    content = build_benchmark(ds, frames_per_scene=2)
-    assert content.images and not any(i.scene.startswith("seq_distractor_")
-                                      for i in content.images)
-    sources, targets, _ = sample_clicks(ds, frames_per_scene=2, clicks_per_frame=2,
-                                        training_sequences=3)
-    assert targets and not any(t.scene.startswith("seq_distractor_") for t in targets)
-    assert not any(s.scene.startswith("seq_distractor_") for s in sources)
+    assert_never_evaluated(made[0], "seq_distractor_", training_sequences=3)
 
 
 def test_a_set_without_distractors_is_refused(tmp_path):

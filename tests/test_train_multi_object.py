@@ -11,13 +11,15 @@ import json
 import numpy as np
 import pytest
 import torch
-from scene_support import assert_others_unchanged, generated_with_and_without
+from scene_support import (
+    assert_never_evaluated,
+    assert_others_unchanged,
+    generated_with_and_without,
+)
 from scipy.stats import chisquare
 
 from cadon_viz.data import DatasetError
 from cadon_viz.errors import OptionError
-from cadon_viz.eval.benchmark import build_benchmark
-from cadon_viz.eval.landing import sample_clicks
 from cadon_viz.geometry import backproject, invert_transform, project, transform_points
 from cadon_viz.model.checkpoint import CheckpointError
 from cadon_viz.model.network import NetworkConfig
@@ -84,11 +86,7 @@ def test_the_option_leaves_every_other_scene_as_it_was(held):
 
 def test_benchmark_landing_and_single_object_samplers_leave_them_out(held):
     ds, _ = held
-    content = build_benchmark(ds, frames_per_scene=2)
-    assert not any(i.scene.startswith("train_clutter") for i in content.images)
-    assert any(i.kind == "multi_object" for i in content.images)
-    _, targets, _ = sample_clicks(ds, frames_per_scene=2, clicks_per_frame=2)
-    assert targets and not any(t.scene.startswith("train_clutter") for t in targets)
+    assert_never_evaluated(ds, "train_clutter")
     plain = sampler_for(ds, config=dataclasses.replace(BASE, clutter=ClutterConfig()))
     assert [s.name for s in plain.scenes] == ["seq_000_can_01", "seq_001_mug_01"]
     assert [s.name for s in sampler_for(ds).scenes] == [s.name for s in plain.scenes]
