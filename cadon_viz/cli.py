@@ -40,7 +40,7 @@ COMMANDS: Commands = Commands("command", {
         "classify": "cadon_viz.eval.commands:classify",
         "tsne": "cadon_viz.eval.commands:tsne",
         "landing": "cadon_viz.eval.commands:landing",
-        "pair": "cadon_viz.eval.pair_commands:pair",
+        "pair": "cadon_viz.eval.commands:pair",
     }),
     "train": "cadon_viz.train.commands:train",
     "report": "cadon_viz.eval.commands:report",

@@ -150,9 +150,8 @@ def test_pairing_loads_no_network_code():
     import subprocess
     import sys
 
-    code = ("import sys; import cadon_viz.eval.commands, cadon_viz.eval.pair_commands, "
-            "cadon_viz.eval.pair_runs; print(sorted(m for m in ('torch', 'open3d', 'viser') "
-            "if m in sys.modules))")
+    code = ("import sys; import cadon_viz.eval.commands, cadon_viz.eval.pair_runs; "
+            "print(sorted(m for m in ('torch', 'open3d', 'viser') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == "[]"

@@ -1,4 +1,4 @@
-"""``cadon-viz eval correspondence | classify | tsne | landing``, ``cadon-viz benchmark`` and
+"""``cadon-viz eval correspondence | classify | tsne | landing | pair``, ``cadon-viz benchmark`` and
 ``cadon-viz report``."""
 
 from __future__ import annotations
@@ -301,13 +301,8 @@ def landing(
     from cadon_viz.errors import UserError, at_least, writable_dir
     from cadon_viz.eval.landing import landing as land
     from cadon_viz.eval.landing import sample_clicks
-    from cadon_viz.eval.landing_rates import markdown_table, plot_landing
-    from cadon_viz.eval.landing_split import (
-        landing_splits,
-        main_rows,
-        split_table,
-        training_objects,
-    )
+    from cadon_viz.eval.landing_rates import plot_landing
+    from cadon_viz.eval.landing_split import landing_report, training_objects
     from cadon_viz.eval.outcomes import LANDING_FILE, landing_scored, save_scored
 
     at_least("--frames-per-scene", frames_per_scene, 1)
@@ -331,17 +326,11 @@ def landing(
                     describe_clutter=getattr(method, "describe_clutter", None),
                     context=getattr(method, "context", None))
                for name, method in methods.items()]
-    summaries, paired = main_rows(results, clicks, reference, seed)  # held-out clicks
-    by_name = {r.model: r for r in results}
-    for scaled, base in clutter_variants(by_name):  # each scale against its model
-        if base != reference:
-            paired |= main_rows([by_name[base], by_name[scaled]], clicks, base, seed)[1]
-    splits = landing_splits(results, clicks, targets, training_objects(ds), reference, seed)
-    table = markdown_table(summaries, paired) + "\n\n" + split_table(splits)
+    content, table = landing_report(results, clicks, targets, training_objects(ds), reference,
+                                    clutter_variants([r.model for r in results]), seed)
     atomic_write_text(out / "landing.md", table + "\n")
-    atomic_write_text(out / "landing.json", json.dumps(
-        {"models": summaries, "paired": paired, **splits}, indent=1) + "\n")
-    plot_landing(summaries, out / "landing.png")
+    atomic_write_text(out / "landing.json", json.dumps(content, indent=1) + "\n")
+    plot_landing(content["models"], out / "landing.png")
     save_scored(out / LANDING_FILE, landing_scored(results, clicks, targets))  # `eval pair`
     _record(out)
     print(table)
@@ -375,6 +364,43 @@ def benchmark(
     multi = len(evaluation_pairs(content, "multi_object"))
     print(f"wrote {out}: {len(content.images)} images, {len(content.keypoints)} keypoints, "
           f"{single} single-object and {multi} multi-object evaluation pairs")
+    return 0
+
+
+def pair(
+    reference: str,
+    models: tuple[str, ...],
+    seed: int = 0,
+    out: Path | None = None,
+) -> int:
+    """Paired differences of methods scored by different evaluations, on the pairs or clicks
+    both scored (each run's errors.npz or outcomes.npz).
+
+    A model evaluated alone is paired with a reference evaluated earlier, without describing
+    the reference's images again; the figures are those the evaluation reports within one
+    run (same bootstrap, held-out clicks only).
+
+    Args:
+        reference: ``NAME=FOLDER``: a method and the ``--out`` folder of the `cadon-viz eval
+            correspondence` or `eval landing` run that scored it.
+        models: ``NAME=FOLDER`` each, paired with the reference.
+        seed: Seed of the bootstrap (the evaluations' default, 0, repeats their intervals).
+        out: Optional JSON file for the differences.
+    """
+    import json
+
+    from cadon_viz.data.files import atomic_write_text
+    from cadon_viz.errors import writable_file
+    from cadon_viz.eval.pair_runs import markdown, open_named, pair_methods
+
+    if out is not None:
+        writable_file(out)
+    paired = pair_methods(open_named(reference), [open_named(m) for m in models], seed)
+    print(markdown(paired))
+    if out is not None:
+        atomic_write_text(out, json.dumps(paired, indent=1) + "\n")
+        print(f"wrote {out}")
+    print(json.dumps(paired))
     return 0
 
 

@@ -27,7 +27,7 @@ import numpy as np
 
 from cadon_viz.data.scene import Dataset
 from cadon_viz.eval.landing import Click, Target, main_object
-from cadon_viz.eval.landing_rates import OUTCOMES, LandingResult, paired_table
+from cadon_viz.eval.landing_rates import OUTCOMES, LandingResult, markdown_table, paired_table
 
 SPLITS: dict[str, str] = {
     "held_out_instance": "clicked instance held out of training",
@@ -174,6 +174,26 @@ def landing_splits(results: Sequence[LandingResult], clicks: Sequence[Click],
     return {"splits": splits, "area_terciles_px": [low, high],
             "clicks": {"held_out_sequences": int(base.sum()),
                        "training_sequences": int((~base).sum())}}
+
+
+def landing_report(results: Sequence[LandingResult], clicks: Sequence[Click],
+                   targets: Sequence[Target], trained: frozenset[str], reference: str,
+                   variants: Sequence[tuple[str, str]], seed: int = 0
+                   ) -> tuple[dict[str, object], str]:
+    """What ``eval landing`` writes: ``landing.json``'s content and ``landing.md``'s text.
+
+    The main rows are the held-out clicks, paired with ``reference`` and each
+    ``(variant, base)`` of ``variants`` with its base model (a clutter scale or the object
+    context against the model without it); then every split (:func:`landing_splits`).
+    """
+    summaries, paired = main_rows(results, clicks, reference, seed)
+    by_name = {r.model: r for r in results}
+    for variant, base in variants:
+        if base != reference:
+            paired |= main_rows([by_name[base], by_name[variant]], clicks, base, seed)[1]
+    splits = landing_splits(results, clicks, targets, trained, reference, seed)
+    text = markdown_table(summaries, paired) + "\n\n" + split_table(splits)
+    return {"models": summaries, "paired": paired, **splits}, text
 
 
 def split_table(data: Mapping[str, object]) -> str:
