@@ -155,3 +155,9 @@ def test_landing_without_clutter_names_the_dataset(tmp_path, capsys):
     assert e.value.code == 1
     err = capsys.readouterr()
     assert str(tmp_path / "ds") in err.out + err.err
+
+
+def test_the_rate_is_the_summarys_category_rate():
+    result = LandingResult("m", np.array([[0, 1, 4], [2, -1, 1], [-1, -1, -1]]))
+    assert result.rate == result.summary()["category"] == pytest.approx(3 / 5)
+    assert np.isnan(LandingResult("m", np.full((2, 2), -1)).rate)

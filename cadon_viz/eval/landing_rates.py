@@ -99,6 +99,13 @@ class LandingResult:
         """``(clicks,)`` matches of each click that landed on the clicked category."""
         return ((self.outcomes == 0) | (self.outcomes == 1)).sum(1)
 
+    @property
+    def rate(self) -> float:
+        """Share of the scored matches that landed on the clicked category (NaN for none):
+        the category rate of :meth:`summary`, without its interval."""
+        total = self.totals.sum()
+        return float(self.hits.sum() / total) if total else float("nan")
+
     def summary(self, seed: int = 0) -> dict[str, object]:
         """Share of each outcome, and the category rate (same instance or same category)
         with its 95% interval over clicks."""

@@ -88,10 +88,9 @@ def pair_part(part: str, reference: tuple[Scored, np.ndarray], model: tuple[Scor
     held = ~ref_file.extra[part]["training"]
     ref_result = LandingResult("reference", ref).subset(held)
     model_result = LandingResult("model", values).subset(held)
-    rates = [float(r.hits.sum() / max(r.totals.sum(), 1)) for r in (ref_result, model_result)]
     return {"category": {**paired_rate_difference(model_result.hits, ref_result.hits,
                                                   ref_result.totals, seed=seed),
-                         "reference": rates[0], "model": rates[1]}}
+                         "reference": ref_result.rate, "model": model_result.rate}}
 
 
 def pair_methods(reference: Named, models: Sequence[Named], seed: int = 0
