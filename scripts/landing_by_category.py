@@ -25,7 +25,7 @@ from cadon_viz.data.files import atomic_write_text
 from cadon_viz.data.scene import Dataset
 from cadon_viz.eval.landing import sample_clicks
 from cadon_viz.eval.landing_rates import OUTCOMES, LandingResult
-from cadon_viz.eval.landing_split import category_splits, split_label
+from cadon_viz.eval.landing_split import category_splits, split_rows
 from cadon_viz.eval.outcomes import LANDING_FILE, clicks_key, load_scored
 from cadon_viz.eval.pair_runs import parse_named
 
@@ -75,24 +75,16 @@ def load_results(models: tuple[str, ...], key: str) -> list[LandingResult]:
 
 
 def table(rows: dict) -> str:
-    """Markdown: one line per category and model, then the paired differences."""
-    lines = ["| clicked category | model | clicks | on the category [95%] | "
-             + " | ".join(k.replace("_", " ") for k in OUTCOMES) + " |",
-             "|---|---|---|---|" + "---|" * len(OUTCOMES)]
-    paired = []
-    for key, row in rows.items():
-        label = split_label(key).removeprefix("clicked category: ")
-        for name, s in row["models"].items():
-            low, high = s["category_ci95"]
-            lines.append(f"| {label} | {name} | {s['clicks']} | {s['category']:.3f} "
-                         f"[{low:.3f}, {high:.3f}] | "
-                         + " | ".join(f"{s[k]:.3f}" for k in OUTCOMES) + " |")
-        paired += [f"| {label} | {pair} | {d['difference']:+.3f} [{d['low']:+.3f}, "
-                   f"{d['high']:+.3f}] |" for pair, d in row["paired"].items()]
+    """Markdown: one line per category and model, then the paired differences (the rows of
+    landing.md's **Splits**)."""
+    lines, paired = split_rows(rows)
+    head = ["| split | model | clicks | matches | on the clicked category [95%] | "
+            + " | ".join(k.replace("_", " ") for k in OUTCOMES) + " |",
+            "|---|---|---|---|---|" + "---|" * len(OUTCOMES)]
     if paired:
-        lines += ["", "| clicked category | paired (same clicks) | difference [95%] |",
-                  "|---|---|---|", *paired]
-    return "\n".join(lines)
+        lines += ["", "| split | paired (same clicks) | difference [95%] |", "|---|---|---|",
+                  *paired]
+    return "\n".join(head + lines)
 
 
 def main(args: Args) -> None:

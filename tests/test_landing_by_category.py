@@ -50,7 +50,7 @@ def test_rows_from_two_evaluations_repeat_the_evaluations_own(tiny_sim, landings
         for name in ("DAISY", "don"):
             assert row["models"][name] == expected[key]["models"][name]
         assert row["paired"] == expected[key]["paired"]
-    assert "| can | don |" in done.stdout
+    assert "| clicked category: can | don |" in done.stdout
 
 
 def test_other_clicks_or_an_unknown_model_are_refused(tiny_sim, landings):

@@ -196,20 +196,12 @@ def landing_report(results: Sequence[LandingResult], clicks: Sequence[Click],
     return {"models": summaries, "paired": paired, **splits}, text
 
 
-def split_table(data: Mapping[str, object]) -> str:
-    """Markdown of :func:`landing_splits`: one row per split and model, then the paired
-    differences of the category rate per split."""
-    low, high = data["area_terciles_px"]
-    n = data["clicks"]
-    lines = [f"**Splits** ({n['held_out_sequences']} held-out clicks, "
-             f"{n['training_sequences']} clicks on training sequences; area bins at the "
-             f"terciles {low:.0f} and {high:.0f} px of the clicked category's visible area in "
-             "the clutter frame, over the held-out clicks' matches; 95% intervals over clicks)",
-             "", "| split | model | clicks | matches | on the clicked category [95%] | "
-             "same instance | other instance | other category | distractor | background |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+def split_rows(splits: Mapping[str, Mapping]) -> tuple[list[str], list[str]]:
+    """Markdown rows of splits (``{key: {"models", "paired"[, "area_px"]}}``): one per split
+    and model with matches, and one per paired difference (NaNs left out)."""
+    lines: list[str] = []
     paired_lines = []
-    for key, row in data["splits"].items():
+    for key, row in splits.items():
         label = split_label(key) + (f" ({row['area_px'][0]:.0f}-{row['area_px'][1]:.0f} px)"
                                if "area_px" in row else "")
         for name, s in row["models"].items():
@@ -222,6 +214,23 @@ def split_table(data: Mapping[str, object]) -> str:
         paired_lines += [f"| {label} | {pair} | {d['difference']:+.3f} [{d['low']:+.3f}, "
                          f"{d['high']:+.3f}] |" for pair, d in row["paired"].items()
                          if d["difference"] == d["difference"]]
+    return lines, paired_lines
+
+
+def split_table(data: Mapping[str, object]) -> str:
+    """Markdown of :func:`landing_splits`: one row per split and model, then the paired
+    differences of the category rate per split."""
+    low, high = data["area_terciles_px"]
+    n = data["clicks"]
+    lines = [f"**Splits** ({n['held_out_sequences']} held-out clicks, "
+             f"{n['training_sequences']} clicks on training sequences; area bins at the "
+             f"terciles {low:.0f} and {high:.0f} px of the clicked category's visible area in "
+             "the clutter frame, over the held-out clicks' matches; 95% intervals over clicks)",
+             "", "| split | model | clicks | matches | on the clicked category [95%] | "
+             "same instance | other instance | other category | distractor | background |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    rows, paired_lines = split_rows(data["splits"])
+    lines += rows
     if paired_lines:
         lines += ["", "| split | on the clicked category, paired (same clicks) | "
                   "difference [95%] |", "|---|---|---|", *paired_lines]
