@@ -184,6 +184,21 @@ def test_background_margin_reaches_the_background_term(spheres):
     assert margins["nonmatch_background"] == 2.0 and margins["nonmatch_object"] is None
 
 
+def test_soft_margin_reaches_the_c_weighted_terms_only(spheres, tmp_path):
+    aware = dataclasses.replace(BASE.class_aware, soft_margin=2.0)
+    config = dataclasses.replace(BASE, class_aware=aware,
+                                 clutter=ClutterConfig(synthetic=1.0, background_margin=1.5))
+    batch = sampler_for(spheres, "don-soft", config, out=tmp_path / "soft").sample(
+        0, step_random(0, 0, 0, CPU))
+    margins = {t.name: t.margin for t in batch.terms}
+    assert margins == {"match": None, "nonmatch_object": None, "nonmatch_background": 1.5,
+                       "nonmatch_pasted": 2.0, "nonmatch_negative": 2.0}
+    plain = sampler_for(spheres, "don", config).sample(0, step_random(0, 0, 0, CPU))
+    assert {t.name: t.margin for t in plain.terms}["nonmatch_pasted"] is None
+    with pytest.raises(ValueError, match="soft_margin"):
+        ClassAwareConfig(soft_margin=0.0)
+
+
 def test_a_clutter_run_trains_and_records_its_recipe(spheres, tmp_path):
     import json
 

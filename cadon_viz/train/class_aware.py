@@ -177,6 +177,13 @@ def soft_scale(step: int, weight: float, warmup: int) -> float:
     return weight * min(1.0, (step + 1) / warmup)
 
 
+def _with_margin(terms: tuple[PairTerm, ...], name: str, margin: float | None):
+    """``terms`` with the term called ``name`` at ``margin`` (None: unchanged)."""
+    if margin is None:
+        return terms
+    return tuple(replace(t, margin=margin) if t.name == name else t for t in terms)
+
+
 class SoftSampler(DonSampler):
     """DON+Soft / DON+Soft+GT: triplets (A, P same sequence; N negative) weighted by ``c``.
 
@@ -194,6 +201,7 @@ class SoftSampler(DonSampler):
         aware = context.config.class_aware
         self.negative_scale, self.warmup = aware.soft_weight, aware.soft_warmup
         self.negative_normalise = aware.soft_normalise
+        self.soft_margin = aware.soft_margin
         self.separate_negatives = aware.separate_negatives
         if self.separate_negatives and context.world_size > 1:
             raise ValueError("class_aware.separate_negatives needs a single training process "
@@ -222,14 +230,15 @@ class SoftSampler(DonSampler):
         negative = PairTerm("nonmatch_negative", "nonmatch", pairs.pair, pairs.uv_a,
                             pairs.pair + 2 * p, pairs.uv_b, weight=w,
                             scale=soft_scale(step, self.negative_scale, self.warmup),
-                            normalise=self.negative_normalise)
+                            normalise=self.negative_normalise, margin=self.soft_margin)
         info = {
             "frames": [(self.scenes[s].name, self.scenes[n].name) for (s, _, _), (n, _) in
                        zip(chosen, negatives, strict=True)],
             "negative_weight": weights.tolist(),
         }
         groups = (2 * p, p) if self.separate_negatives else None
-        terms = (*don_terms(corr, self.background_margin, self.loss), negative)
+        terms = (*_with_margin(don_terms(corr, self.background_margin, self.loss),
+                               "nonmatch_pasted", self.soft_margin), negative)
         return Batch(torch.cat([images_a, images_b, images_n]),
                      torch.cat([masks_a, masks_b, masks_n]), terms, info, groups)
 

@@ -93,6 +93,10 @@ class ClassAwareConfig:
             margin) or ``all`` (all its pairs, so it fades as the objects separate).
         soft_warmup: Steps over which DON+Soft's cross-sequence term ramps linearly from 0
             to ``soft_weight`` (0: full weight from the first step).
+        soft_margin: Hinge margin of the terms DON+Soft weights by ``c``: the cross-sequence
+            term and, in synthetic clutter pairs, the pasted-object non-matches (None: the
+            run's ``margin``, the paper's). A margin above the drift of a point's descriptor
+            in clutter keeps other classes out of reach of a query there.
         graph: The similarity graph's build and walk parameters (lambda, N_l, N_g, the W+
             kind, the walk's p and length, the negative draw); the seed is the run's.
     """
@@ -107,6 +111,7 @@ class ClassAwareConfig:
     separate_negatives: bool = False
     soft_normalise: Literal["hard", "all"] = "hard"
     soft_warmup: int = 0
+    soft_margin: float | None = None
     graph: GraphConfig = field(default_factory=GraphConfig)
 
     def __post_init__(self) -> None:
@@ -125,6 +130,8 @@ class ClassAwareConfig:
                              f"{self.soft_normalise!r}")
         if self.soft_warmup < 0:
             raise ValueError(f"class_aware.soft_warmup must be >= 0, got {self.soft_warmup}")
+        if self.soft_margin is not None and not self.soft_margin > 0:
+            raise ValueError(f"class_aware.soft_margin must be positive, got {self.soft_margin}")
         if self.max_frames is not None and self.max_frames < 1:
             raise ValueError(f"class_aware.max_frames must be >= 1, got {self.max_frames}")
 
