@@ -11,7 +11,7 @@ import torch
 from test_data_foreground import K, tilted_table
 
 from cadon_viz.data.foreground import foreground_mask
-from cadon_viz.testing import make_dataset, open_page, served, show_match, wait_text
+from cadon_viz.testing import make_dataset, match_page, served, wait_text
 from cadon_viz.viz.cache import FrameRecord, above_table_index
 from cadon_viz.viz.matching import match_one
 
@@ -54,9 +54,7 @@ def app(tmp_path_factory):
 
 @pytest.mark.browser
 def test_search_above_the_table_keeps_every_match_on_the_objects(app, browser):
-    page, session = open_page(app, browser)
-    try:
-        show_match(page, session)
+    with match_page(app, browser) as (page, session):
         match = session.match
         match.above_table_checkbox.value = True
         wait_text(page, "Search above the table")
@@ -80,5 +78,3 @@ def test_search_above_the_table_keeps_every_match_on_the_objects(app, browser):
                 key = next(k for k in match.targets if app.ctx.frames.get(k).label == res.target)
                 on_table += not regions[key][res.uv[1], res.uv[0]]
         assert on_table > 0
-    finally:
-        page.close()

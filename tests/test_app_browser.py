@@ -21,6 +21,7 @@ from cadon_viz.testing import (
     free_port,
     make_dataset,
     make_graph,
+    match_page,
     open_page,
     show_match,
     wait_camera,
@@ -73,9 +74,7 @@ def test_page_loads_and_scene_renders(app, browser):
 
 
 def test_canvas_click_puts_marker_on_known_answer(app, browser):
-    page, session = open_page(app, browser)
-    try:
-        show_match(page, session)
+    with match_page(app, browser) as (page, session):
         match = session.match
         computed = app.ctx.descriptors.computed
         src = app.ctx.frames.get(match.source)
@@ -112,8 +111,6 @@ def test_canvas_click_puts_marker_on_known_answer(app, browser):
         assert np.abs(shot.astype(int) - want).mean() < 12
         assert np.abs(shot.astype(int) - plain).mean() > 20
         assert app.ctx.descriptors.computed == computed  # the click never ran a model
-    finally:
-        page.close()
 
 
 def test_switching_scenes(app, browser):

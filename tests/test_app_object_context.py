@@ -13,7 +13,7 @@ from cadon_viz.data import layout
 from cadon_viz.data.files import atomic_write_yaml
 from cadon_viz.data.scene import Dataset, ObjectInfo, SceneMeta
 from cadon_viz.model.context import context_image, context_match, likeness_image
-from cadon_viz.testing import make_dataset, open_page, served, show_match, wait_text
+from cadon_viz.testing import make_dataset, match_page, served, wait_text
 from cadon_viz.viz.cache import FrameRecord, RegionIndex
 from cadon_viz.viz.matching import match_one
 
@@ -53,9 +53,7 @@ def app(tmp_path_factory):
 
 @pytest.mark.browser
 def test_object_context_matches_clutter_targets_only(app, browser):
-    page, session = open_page(app, browser)
-    try:
-        show_match(page, session)
+    with match_page(app, browser) as (page, session):
         match, ctx = session.match, app.ctx
         clutter = [k for k in ctx.frame_keys() if ctx.contexts.is_clutter(k)]
         single = next(k for k in ctx.frame_keys() if not ctx.contexts.is_clutter(k)
@@ -90,5 +88,3 @@ def test_object_context_matches_clutter_targets_only(app, browser):
                 assert res.uv == context_match(squared, image, ctx.contexts.settings.weight)
                 moved += res.uv != before
         assert moved > 0  # the search did change some clutter matches
-    finally:
-        page.close()

@@ -17,6 +17,7 @@ Modules:
 
 from cadon_viz.testing.app_driver import (
     canvas_click,
+    match_page,
     open_page,
     served,
     show_match,
@@ -54,6 +55,7 @@ __all__ = [
     "launch_chromium",
     "make_dataset",
     "make_graph",
+    "match_page",
     "open_page",
     "served",
     "show_match",

@@ -78,6 +78,17 @@ def show_match(page, session):
     wait_text(page, "Click a pixel of the source image.")
 
 
+@contextmanager
+def match_page(app, browser) -> Iterator:
+    """``(page, session)`` of a new page showing the Match panel; the page closes after."""
+    page, session = open_page(app, browser)
+    try:
+        show_match(page, session)
+        yield page, session
+    finally:
+        page.close()
+
+
 def canvas_click(page, session, u: int, v: int) -> None:
     box = page.locator("canvas").first.bounding_box()
     x, y = world_to_canvas(session.client.camera, uv_to_world(session.match.source_plane, u, v),
