@@ -29,7 +29,7 @@ from cadon_viz.data import Dataset
 from cadon_viz.data.foreground import frame_above_table
 from cadon_viz.data.keypoints import load_keypoints
 from cadon_viz.eval.intervals import paired_differences, query_clusters
-from cadon_viz.eval.landing import outcome, sample_clicks
+from cadon_viz.eval.landing import clicks_by_source, outcome, sample_clicks
 from cadon_viz.eval.landing_rates import OUTCOMES, category_rate, paired_rate_difference
 from cadon_viz.eval.methods import load_methods
 from cadon_viz.eval.pairs import evaluation_pairs, pair_error
@@ -99,9 +99,7 @@ def main(dataset: Path, benchmark: Path, model: Path, weights: list[float],
     target_desc = [describe_as(method, frames[(t.scene, t.frame)].rgb()[None], True)[0].float()
                    for t in targets]
     codes = {s: np.full((len(clicks), len(targets)), -1, np.int8) for s in settings}
-    by_source: dict = {}
-    for i, c in enumerate(clicks):
-        by_source.setdefault((c.scene, c.frame), []).append(i)
+    by_source = clicks_by_source(clicks)
     for key, members in tqdm(by_source.items(), desc=f"{name} clicks", unit="frame"):
         source = method.describe(frames[key].rgb()[None])[0].float()
         objects = object_set(source, frames[key], base)

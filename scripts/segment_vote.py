@@ -30,7 +30,7 @@ from tqdm import tqdm
 
 from cadon_viz.data import Dataset
 from cadon_viz.data.foreground import frame_above_table
-from cadon_viz.eval.landing import outcome, sample_clicks
+from cadon_viz.eval.landing import clicks_by_source, outcome, sample_clicks
 from cadon_viz.eval.landing_rates import OUTCOMES, category_rate, paired_rate_difference
 from cadon_viz.eval.methods import load_methods
 from cadon_viz.model.context import ObjectContext, clicked_object, context_image, likeness_image
@@ -104,9 +104,7 @@ def main(dataset: Path, model: Path, out: Path = Path("results/segment_vote"),
                                                  jump),
                          "truth": np.asarray(t.instance_mask, np.int32)})
     codes = {r: np.full((len(clicks), len(targets)), -1, np.int8) for r in rules}
-    by_source: dict = {}
-    for i, c in enumerate(clicks):
-        by_source.setdefault((c.scene, c.frame), []).append(i)
+    by_source = clicks_by_source(clicks)
     for key, members in tqdm(by_source.items(), desc=f"{name} clicks", unit="frame"):
         source = method.describe(frames[key].rgb()[None])[0].float()
         objects = clicked_object(source, frame_above_table(frames[key]), base)

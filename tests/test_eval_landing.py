@@ -13,7 +13,14 @@ import torch
 from cadon_viz.cli import main
 from cadon_viz.data import Dataset
 from cadon_viz.data.scene import ObjectInfo
-from cadon_viz.eval.landing import landing, main_object, outcome, sample_clicks
+from cadon_viz.eval.landing import (
+    Click,
+    clicks_by_source,
+    landing,
+    main_object,
+    outcome,
+    sample_clicks,
+)
 from cadon_viz.eval.landing_rates import (
     OUTCOMES,
     LandingResult,
@@ -161,3 +168,11 @@ def test_the_rate_is_the_summarys_category_rate():
     result = LandingResult("m", np.array([[0, 1, 4], [2, -1, 1], [-1, -1, -1]]))
     assert result.rate == result.summary()["category"] == pytest.approx(3 / 5)
     assert np.isnan(LandingResult("m", np.full((2, 2), -1)).rate)
+
+
+def test_clicks_by_source_groups_click_indices_by_frame_in_order():
+    can = ObjectInfo(1, "can_01", "can")
+    clicks = [Click("a", 0, (1, 1), can), Click("b", 2, (0, 0), can),
+              Click("a", 0, (3, 2), can), Click("a", 1, (2, 2), can)]
+    assert clicks_by_source(clicks) == {("a", 0): [0, 2], ("b", 2): [1], ("a", 1): [3]}
+    assert clicks_by_source([]) == {}

@@ -176,6 +176,14 @@ def nearest_pixel(squared: torch.Tensor, region: np.ndarray | None = None
     return flat % dist.shape[1], flat // dist.shape[1]
 
 
+def clicks_by_source(clicks: Sequence[Click]) -> dict[tuple[str, int], list[int]]:
+    """The indices of ``clicks`` by their source frame ``(scene, frame)``, in click order."""
+    out: dict[tuple[str, int], list[int]] = {}
+    for i, c in enumerate(clicks):
+        out.setdefault((c.scene, c.frame), []).append(i)
+    return out
+
+
 def landing(describe: Callable[[np.ndarray], torch.Tensor], name: str, clicks: list[Click],
             targets: list[Target], frames: Mapping[tuple[str, int], Frame],
             progress: Callable[[Iterable], Iterable] = iter,
@@ -203,9 +211,7 @@ def landing(describe: Callable[[np.ndarray], torch.Tensor], name: str, clicks: l
                    frame_above_table(frames[(t.scene, t.frame)]) for t in targets]
     out = np.full((len(clicks), len(targets)), -1, dtype=np.int8)
     masked, foreground = out.copy(), out.copy()
-    by_source: dict[tuple[str, int], list[int]] = {}
-    for i, c in enumerate(clicks):
-        by_source.setdefault((c.scene, c.frame), []).append(i)
+    by_source = clicks_by_source(clicks)
     for key in progress(list(by_source)):
         source = desc(key)
         contexts = (None if context is None else
