@@ -177,13 +177,6 @@ def soft_scale(step: int, weight: float, warmup: int) -> float:
     return weight * min(1.0, (step + 1) / warmup)
 
 
-def _with_margin(terms: tuple[PairTerm, ...], name: str, margin: float | None):
-    """``terms`` with the term called ``name`` at ``margin`` (None: unchanged)."""
-    if margin is None:
-        return terms
-    return tuple(replace(t, margin=margin) if t.name == name else t for t in terms)
-
-
 class SoftSampler(DonSampler):
     """DON+Soft / DON+Soft+GT: triplets (A, P same sequence; N negative) weighted by ``c``.
 
@@ -237,8 +230,8 @@ class SoftSampler(DonSampler):
             "negative_weight": weights.tolist(),
         }
         groups = (2 * p, p) if self.separate_negatives else None
-        terms = (*_with_margin(don_terms(corr, self.background_margin, self.loss),
-                               "nonmatch_pasted", self.soft_margin), negative)
+        terms = (*don_terms(corr, self.background_margin, self.loss, self.soft_margin),
+                 negative)
         return Batch(torch.cat([images_a, images_b, images_n]),
                      torch.cat([masks_a, masks_b, masks_n]), terms, info, groups)
 

@@ -95,8 +95,8 @@ class ClassAwareConfig:
             to ``soft_weight`` (0: full weight from the first step).
         soft_margin: Hinge margin of the terms DON+Soft weights by ``c``: the cross-sequence
             term and, in synthetic clutter pairs, the pasted-object non-matches (None: the
-            run's ``margin``, the paper's). A margin above the drift of a point's descriptor
-            in clutter keeps other classes out of reach of a query there.
+            run's ``margin``, the paper's). Meant to exceed the drift of a point's descriptor
+            in clutter, so that other classes stay farther from a query than its match.
         graph: The similarity graph's build and walk parameters (lambda, N_l, N_g, the W+
             kind, the walk's p and length, the negative draw); the seed is the run's.
     """

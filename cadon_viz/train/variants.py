@@ -155,7 +155,8 @@ def _term(name: str, kind: str, pairs: PixelPairs, num_pairs: int) -> PairTerm:
 
 
 def don_terms(corr: Correspondences, background_margin: float | None = None,
-              loss: LossConfig | None = None) -> tuple[PairTerm, ...]:
+              loss: LossConfig | None = None,
+              pasted_margin: float | None = None) -> tuple[PairTerm, ...]:
     """The three Dense Object Nets terms for images stacked as ``[A_0..A_p, B_0..B_p]``,
     plus the weighted pasted-object non-matches of a synthetic clutter batch.
 
@@ -163,6 +164,7 @@ def don_terms(corr: Correspondences, background_margin: float | None = None,
         corr: The batch's correspondences.
         background_margin: Margin of the background term (None: the run's margin).
         loss: The match loss (None: L2; or the distributional softmax over B).
+        pasted_margin: Margin of the pasted-object term (None: the run's margin).
     """
     p = corr.num_pairs
     match = _term("match", "match", corr.matches, p)
@@ -176,7 +178,7 @@ def don_terms(corr: Correspondences, background_margin: float | None = None,
     )
     if corr.nonmatch_pasted is not None:
         terms += (replace(_term("nonmatch_pasted", "nonmatch", corr.nonmatch_pasted, p),
-                          weight=corr.pasted_weight),)
+                          weight=corr.pasted_weight, margin=pasted_margin),)
     return terms
 
 
